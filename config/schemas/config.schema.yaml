@@ -1,0 +1,95 @@
+$schema: "https://json-schema.org/draft/2020-12/schema"
+description: >-
+  Configuration of the GaussNav pipeline. Every key is typed and bounded; unknown keys are rejected;
+  defaults are filled for omitted keys. Units are metres, degrees and pixels unless stated.
+type: object
+additionalProperties: false
+definitions:
+  range_number:
+    type: array
+    items: {type: number}
+    minItems: 2
+    maxItems: 2
+  range_integer:
+    type: array
+    items: {type: integer, minimum: 0}
+    minItems: 2
+    maxItems: 2
+  split:
+    type: object
+    additionalProperties: false
+    properties:
+      scenes: {type: integer, minimum: 1, maximum: 1000, description: number of scenes}
+      episodes_per_scene: {type: integer, minimum: 1, maximum: 10000}
+    required: [scenes, episodes_per_scene]
+properties:
+  seed: {type: integer, minimum: 0, default: 0, description: master seed}
+  world:
+    type: object
+    additionalProperties: false
+    default: {}
+    properties:
+      scene_dataset: {type: string, pattern: "^[A-Za-z0-9_]+$", default: synthetic_v1}
+      splits:
+        type: object
+        propertyNames: {pattern: "^[a-z][a-z0-9_]*$"}
+        additionalProperties: {$ref: "#/definitions/split"}
+        default:
+          train: {scenes: 6, episodes_per_scene: 30}
+          val: {scenes: 3, episodes_per_scene: 20}
+      scene:
+        type: object
+        additionalProperties: false
+        default: {}
+        properties:
+          area_m2: {$ref: "#/definitions/range_number", default: [45.0, 130.0]}
+          rooms: {$ref: "#/definitions/range_integer", default: [3, 6]}
+          wall_height: {type: number, minimum: 2.0, maximum: 4.0, default: 2.6}
+          door_width: {type: number, minimum: 0.8, maximum: 2.0, default: 1.0}
+          chairs_per_dining_table: {$ref: "#/definitions/range_integer", default: [4, 6]}
+          clearance: {type: number, minimum: 0.0, maximum: 1.5, default: 0.45}
+      navgrid:
+        type: object
+        additionalProperties: false
+        default: {}
+        properties:
+          cell: {type: number, exclusiveMinimum: 0.0, maximum: 0.05, default: 0.05, description: m; at most 5 cm}
+          obstacle_min_height: {type: number, minimum: 0.0, maximum: 0.5, default: 0.05}
+      episodes:
+        type: object
+        additionalProperties: false
+        default: {}
+        properties:
+          image_goals_per_object: {type: integer, minimum: 1, maximum: 200, default: 4}
+          image_goal_candidates: {type: integer, minimum: 1, maximum: 2000, default: 40}
+          image_size: {type: integer, minimum: 64, maximum: 2048, default: 512}
+          hfov_range: {$ref: "#/definitions/range_integer", default: [60, 120]}
+          camera_height_range: {$ref: "#/definitions/range_number", default: [0.8, 1.5]}
+          camera_distance_range: {$ref: "#/definitions/range_number", default: [0.5, 2.0]}
+          yaw_jitter_deg: {type: number, minimum: 0.0, maximum: 45.0, default: 5.0}
+          min_object_coverage: {type: number, minimum: 0.0, maximum: 1.0, default: 0.7}
+          frame_coverage_base: {type: number, minimum: 0.0, maximum: 1.0, default: 0.02}
+          frame_coverage_slope: {type: number, minimum: 0.0, maximum: 1.0, default: 0.0232}
+          view_point_spacing: {type: number, exclusiveMinimum: 0.0, maximum: 1.0, default: 0.1}
+          view_point_radius: {type: number, exclusiveMinimum: 0.0, maximum: 3.0, default: 1.0}
+          view_point_iou_size: {type: integer, minimum: 16, maximum: 512, default: 64}
+          geodesic_range: {$ref: "#/definitions/range_number", default: [1.0, 30.0]}
+          min_geodesic_ratio: {type: number, minimum: 1.0, maximum: 10.0, default: 1.05}
+  agent:
+    type: object
+    additionalProperties: false
+    default: {}
+    properties:
+      radius: {type: number, exclusiveMinimum: 0.0, maximum: 1.0, default: 0.17}
+      height: {type: number, exclusiveMinimum: 0.0, maximum: 3.0, default: 1.41}
+      sensor_height: {type: number, exclusiveMinimum: 0.0, maximum: 3.0, default: 1.31}
+  variants:
+    type: object
+    default: {}
+    propertyNames: {pattern: "^[a-z][a-z0-9_]*$", not: {const: default}}
+    additionalProperties:
+      type: object
+      description: >-
+        Overrides of the sections above (deep-merged over the base config). The world is shared by
+        all variants, so a variant may not override `world` or `seed`.
+      propertyNames: {not: {enum: [world, seed, variants]}}

@@ -1,0 +1,145 @@
+"""The world stage: synthetic HM3D-like scenes and their IIN episodes.
+
+    python -m steps.world scene    --split val --scene <SceneID> --out-dir DIR [config args]
+    python -m steps.world episodes --split val --scene <SceneID> --scene-dir DIR --out FILE.json.gz
+                                   --topdown PNG --goal-sheet PNG [config args]
+    python -m steps.world index    --out {split}.json.gz
+
+Config args: ``--config-json`` (what the rules pass) or ``--configfile FILE.. [--variant V]``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+
+from .. import config as cfg
+from ..cli import add_config_arguments, resolve_config, setup_logging
+from ..datasets.iin import SceneEpisodes, write_scene_episodes, write_split_index
+from ..render.gl import MeshRenderer
+from .episodes import coverage, make_episodes, make_goals
+from .figures import contact_sheet, topdown_map
+from .files import ScenePaths, goal_objects, load_mesh_objects, load_metadata, write_scene
+from .furniture import GOAL_CATEGORIES
+from .navgrid import NavGrid, build_navgrid
+from .params import episode_params, navgrid_params, scene_params
+from .scene import Scene, generate_scene
+
+
+def scene_id_path(config: dict, split: str, name: str) -> str:
+    """The episode's ``scene_id``: the .glb path relative to ``results/world/scene_datasets``."""
+    return f"{config['world']['scene_dataset']}/{split}/{name}/{name}.glb"
+
+
+def scene_dataset_config_path(config: dict) -> str:
+    dataset = config["world"]["scene_dataset"]
+    return f"./data/scene_datasets/{dataset}/{dataset}.scene_dataset_config.json"
+
+
+def build_scene(config: dict, split: str, name: str) -> tuple[Scene, NavGrid, int]:
+    """The furnished scene and its navigation grid (pure function of the config)."""
+    index = cfg.scene_index(config, split, name)
+    seed = cfg.scene_seed(config, split, index)
+    scene = generate_scene(name, seed, scene_params(config))
+    floors = [p for o in scene.objects if o.category == "floor" for p in o.parts]
+    others = [p for o in scene.objects if o.category not in ("floor", "ceiling") for p in o.parts]
+    grid = build_navgrid(floors, others, navgrid_params(config))
+    return scene, grid, seed
+
+
+def build_episodes(config: dict, split: str, name: str, paths: ScenePaths) -> tuple[SceneEpisodes, MeshRenderer]:
+    """Goals and episodes of a written scene, rendered from its .glb."""
+    params = episode_params(config)
+    metadata = load_metadata(paths.scene_json)
+    grid = NavGrid.load(paths.navgrid)
+    renderer = MeshRenderer(load_mesh_objects(paths.glb))
+    rng = np.random.default_rng(cfg.scene_seed(config, split, cfg.scene_index(config, split, name)) ^ 0x5EED)
+    goals = make_goals(rng, name, goal_objects(metadata, GOAL_CATEGORIES), grid, renderer, params)
+    count = config["world"]["splits"][split]["episodes_per_scene"]
+    episodes = make_episodes(rng, scene_id_path(config, split, name), scene_dataset_config_path(config), goals, grid, count, params)
+    return SceneEpisodes(goals, episodes), renderer
+
+
+def _cmd_scene(args: argparse.Namespace) -> None:
+    log = setup_logging(args.log)
+    config = resolve_config(args)
+    start = time.perf_counter()
+    scene, grid, seed = build_scene(config, args.split, args.scene)
+    write_scene(ScenePaths(args.out_dir, args.scene), scene, grid, seed)
+    counts: dict[str, int] = {}
+    for o in scene.objects:
+        counts[o.category] = counts.get(o.category, 0) + 1
+    log.info("scene %s (%s, seed %d): %d rooms, %.1f m^2 floor, %.1f m^2 navigable, objects %s, %.1f s",
+             args.scene, args.split, seed, len(scene.plan.rooms), scene.plan.area, grid.navigable_area, counts,
+             time.perf_counter() - start)
+
+
+def _cmd_episodes(args: argparse.Namespace) -> None:
+    log = setup_logging(args.log)
+    config = resolve_config(args)
+    start = time.perf_counter()
+    paths = ScenePaths(args.scene_dir, args.scene)
+    content, renderer = build_episodes(config, args.split, args.scene, paths)
+    write_scene_episodes(args.out, content)
+    metadata = load_metadata(paths.scene_json)
+    topdown_map(args.topdown, metadata, NavGrid.load(paths.navgrid), content)
+    tiles = []
+    for key, goal in content.goals.items():
+        for image_goal in goal.image_goals[:2]:
+            _, _, rgb = coverage(renderer, image_goal, goal.object_id)
+            tiles.append((rgb, f"{goal.object_category} {goal.object_id} ({image_goal.frame_coverage:.2f})"))
+    contact_sheet(args.goal_sheet, tiles)
+    renderer.release()
+    per_category: dict[str, int] = {}
+    for e in content.episodes:
+        per_category[e.object_category] = per_category.get(e.object_category, 0) + 1
+    log.info("scene %s: %d goals, %d image goals, %d episodes %s, %.1f s", args.scene, len(content.goals),
+             sum(len(g.image_goals) for g in content.goals.values()), len(content.episodes), per_category,
+             time.perf_counter() - start)
+    wanted = config["world"]["splits"][args.split]["episodes_per_scene"]
+    if len(content.episodes) < wanted:
+        log.warning("scene %s: only %d of %d episodes could be made", args.scene, len(content.episodes), wanted)
+
+
+def _cmd_index(args: argparse.Namespace) -> None:
+    setup_logging(args.log)
+    write_split_index(args.out)
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(prog="python -m steps.world", description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    sub = parser.add_subparsers(dest="command", required=True)
+    p = sub.add_parser("scene", help="generate one scene's mesh, annotations and navigation grid")
+    p.add_argument("--split", required=True)
+    p.add_argument("--scene", required=True, help="SceneID (see steps.config.scene_names)")
+    p.add_argument("--out-dir", type=Path, required=True)
+    add_config_arguments(p)
+    p.set_defaults(func=_cmd_scene)
+    p = sub.add_parser("episodes", help="generate one scene's goals, image goals and episodes")
+    p.add_argument("--split", required=True)
+    p.add_argument("--scene", required=True)
+    p.add_argument("--scene-dir", type=Path, required=True)
+    p.add_argument("--out", type=Path, required=True)
+    p.add_argument("--topdown", type=Path, required=True)
+    p.add_argument("--goal-sheet", type=Path, required=True)
+    add_config_arguments(p)
+    p.set_defaults(func=_cmd_episodes)
+    p = sub.add_parser("index", help="write the split's {split}.json.gz index")
+    p.add_argument("--out", type=Path, required=True)
+    p.add_argument("--log", type=Path)
+    p.set_defaults(func=_cmd_index)
+    args = parser.parse_args(argv)
+    try:
+        args.func(args)
+    except (cfg.ConfigError, ValueError, FileNotFoundError) as error:
+        print(f"error: {error}", file=sys.stderr)
+        return 2
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
