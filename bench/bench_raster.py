@@ -1,0 +1,154 @@
+#!/usr/bin/env python
+"""Benchmark of steps.raster: forward and forward+backward milliseconds and peak memory of the
+Numba fast path and the PyTorch reference, measured in the same run (not a test).
+
+Every (Gaussians, resolution, backend) point runs in a fresh child process (so that peak memory is
+that of one render) on the synthetic room of ``steps.raster.scenes.room_scene``, radii 0.5-2 px at
+320x240. Times are medians over ``--repeats`` runs after one warm-up; forward runs with autograd
+recording, forward+backward includes ``loss.backward()``. Peak memory is the growth of the
+resident set (VmHWM after resetting it) during one forward+backward.
+
+    python bench/bench_raster.py                       # the full grid
+    python bench/bench_raster.py -n 200000 -r 320x240  # one point
+    python bench/bench_raster.py --skip-reference 500000@640x480
+"""
+
+from __future__ import annotations
+
+import os
+
+os.environ.setdefault("OMP_WAIT_POLICY", "PASSIVE")  # before torch / numba start their pools
+
+import argparse  # noqa: E402
+import json  # noqa: E402
+import re  # noqa: E402
+import statistics  # noqa: E402
+import subprocess  # noqa: E402
+import sys  # noqa: E402
+import time  # noqa: E402
+from pathlib import Path  # noqa: E402
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+def _vm_kib(field: str) -> int:
+    return int(re.search(rf"{field}:\s+(\d+)", Path("/proc/self/status").read_text()).group(1))
+
+
+def child(spec: dict) -> dict:
+    sys.path.insert(0, str(ROOT))
+    import numba
+    import torch
+
+    from steps.raster import RasterSettings, rasterize
+    from steps.raster.scenes import pinhole_camera, room_scene
+
+    if spec["threads"] > 0:
+        torch.set_num_threads(spec["threads"])
+        numba.set_num_threads(spec["threads"])
+    width, height = spec["width"], spec["height"]
+    scene = room_scene(spec["n"], n_classes=spec["classes"], seed=0).parameters()
+    camera = pinhole_camera(width, height)
+    settings = RasterSettings()
+    g = torch.Generator().manual_seed(1)
+    g_colour = torch.randn(height, width, 3, generator=g)
+    g_depth = torch.randn(height, width, generator=g)
+    g_sil = torch.randn(height, width, generator=g)
+    g_sem = torch.randn(height, width, spec["classes"], generator=g)
+
+    def forward():
+        return rasterize(scene.means, scene.log_radii, scene.logit_opacities, scene.colours, camera,
+                         scene.semantic_logits if spec["classes"] else None, settings,
+                         backend=spec["backend"])
+
+    def step():
+        out = forward()
+        loss = ((out.colour * g_colour).sum() + (out.depth * g_depth).sum()
+                + (out.silhouette * g_sil).sum() + (out.semantics * g_sem).sum())
+        loss.backward()
+        return out
+
+    out = step()  # warm-up (loads / compiles kernels)
+    coverage = float(out.silhouette.mean())
+    fwd, both = [], []
+    for _ in range(spec["repeats"]):
+        t0 = time.perf_counter()
+        forward()
+        fwd.append(time.perf_counter() - t0)
+    for _ in range(spec["repeats"]):
+        t0 = time.perf_counter()
+        step()
+        both.append(time.perf_counter() - t0)
+    for p in (scene.means, scene.log_radii, scene.logit_opacities, scene.colours):
+        p.grad = None
+    import gc
+
+    gc.collect()
+    base = _vm_kib("VmRSS")
+    Path("/proc/self/clear_refs").write_text("5")
+    step()
+    peak = _vm_kib("VmHWM") - base
+    return {"fwd_ms": 1e3 * statistics.median(fwd), "fwd_bwd_ms": 1e3 * statistics.median(both),
+            "fwd_min_ms": 1e3 * min(fwd), "fwd_bwd_min_ms": 1e3 * min(both),
+            "peak_mib": peak / 1024.0, "coverage": coverage,
+            "threads": numba.get_num_threads(), "torch_threads": torch.get_num_threads()}
+
+
+def run_point(spec: dict) -> dict:
+    cmd = [sys.executable, str(Path(__file__).resolve()), "--child", json.dumps(spec)]
+    res = subprocess.run(cmd, capture_output=True, text=True, check=False)
+    if res.returncode != 0:
+        raise RuntimeError(f"child failed for {spec}:\n{res.stderr[-3000:]}")
+    return json.loads(res.stdout.strip().splitlines()[-1])
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    ap.add_argument("-n", "--gaussians", default="50000,200000,500000",
+                    help="comma-separated Gaussian counts")
+    ap.add_argument("-r", "--resolutions", default="160x120,320x240,640x480",
+                    help="comma-separated WIDTHxHEIGHT")
+    ap.add_argument("-b", "--backends", default="numba,reference")
+    ap.add_argument("--skip-reference", default="",
+                    help="comma-separated N@WxH points where the reference is not run")
+    ap.add_argument("--classes", type=int, default=0, help="semantic classes C")
+    ap.add_argument("--repeats", type=int, default=5)
+    ap.add_argument("--threads", type=int, default=0, help="0: Numba's and torch's defaults")
+    ap.add_argument("--json", type=Path, help="also write the results here")
+    ap.add_argument("--child", help=argparse.SUPPRESS)
+    args = ap.parse_args()
+    if args.child:
+        print(json.dumps(child(json.loads(args.child))))
+        return
+
+    skip = {s.strip() for s in args.skip_reference.split(",") if s.strip()}
+    rows = []
+    print(f"OMP_WAIT_POLICY={os.environ.get('OMP_WAIT_POLICY')}  classes={args.classes}  "
+          f"repeats={args.repeats}")
+    header = (f"{'gaussians':>9} {'res':>8} {'backend':>9} {'fwd ms':>8} {'f+b ms':>8} "
+              f"{'peak MiB':>8} {'ref/numba fwd':>13} {'ref/numba f+b':>13}")
+    print(header)
+    for n in [int(x) for x in args.gaussians.split(",")]:
+        for res in args.resolutions.split(","):
+            w, h = (int(x) for x in res.lower().split("x"))
+            point = {}
+            for backend in args.backends.split(","):
+                if backend == "reference" and f"{n}@{w}x{h}" in skip:
+                    continue
+                spec = {"n": n, "width": w, "height": h, "backend": backend,
+                        "classes": args.classes, "repeats": args.repeats, "threads": args.threads}
+                r = run_point(spec)
+                point[backend] = r
+                rows.append({**spec, **r})
+                ratio_f = ratio_b = ""
+                if backend == "reference" and "numba" in point:
+                    ratio_f = f"{r['fwd_ms'] / point['numba']['fwd_ms']:.1f}x"
+                    ratio_b = f"{r['fwd_bwd_ms'] / point['numba']['fwd_bwd_ms']:.1f}x"
+                print(f"{n:>9} {res:>8} {backend:>9} {r['fwd_ms']:>8.1f} {r['fwd_bwd_ms']:>8.1f} "
+                      f"{r['peak_mib']:>8.1f} {ratio_f:>13} {ratio_b:>13}", flush=True)
+    if args.json:
+        args.json.write_text(json.dumps(rows, indent=1))
+
+
+if __name__ == "__main__":
+    main()

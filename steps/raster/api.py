@@ -1,0 +1,133 @@
+"""The one public entry point, :func:`rasterize`, and small helpers on its output."""
+
+from __future__ import annotations
+
+import torch
+from torch import Tensor
+
+from .projection import COLOUR_SLICE, DEPTH_CHANNEL, SEMANTIC_START, Splats, project
+from .reference import composite_reference
+from .types import Backend, Camera, GaussianStats, RasterSettings, RenderOutput
+
+
+def resolve_backend(backend: Backend, device: torch.device) -> str:
+    """The backend that ``backend`` names for tensors on ``device``."""
+    if backend == "auto":
+        if device.type == "cuda":
+            return "cuda"
+        return "numba" if device.type == "cpu" and _numba_available() else "reference"
+    if backend == "numba" and device.type != "cpu":
+        raise ValueError("the numba backend runs on CPU tensors only")
+    if backend == "cuda" and device.type != "cuda":
+        raise ValueError("the cuda backend needs CUDA tensors")
+    if backend not in ("reference", "numba", "cuda"):
+        raise ValueError(f"unknown backend {backend!r}")
+    return backend
+
+
+def _numba_available() -> bool:
+    try:
+        import numba  # noqa: F401
+    except ImportError:  # pragma: no cover - numba is a project dependency
+        return False
+    return True
+
+
+def _composite(splats: Splats, width: int, height: int, settings: RasterSettings, backend: str
+               ) -> tuple[Tensor, Tensor, Tensor, Tensor, str]:
+    if backend == "numba":
+        from .numba_backend import composite_numba
+
+        return (*composite_numba(splats, width, height, settings), "numba")
+    if backend == "cuda":
+        from .cuda import composite_cuda
+
+        return composite_cuda(splats, width, height, settings)
+    return (*composite_reference(splats, width, height, settings), "reference")
+
+
+def _validate(means: Tensor, log_radii: Tensor, logit_opacities: Tensor, colours: Tensor,
+              semantic_logits: Tensor | None, camera: Camera, settings: RasterSettings) -> None:
+    n = means.shape[0]
+    if means.shape != (n, 3):
+        raise ValueError(f"means must be [N, 3], got {tuple(means.shape)}")
+    for name, t in (("log_radii", log_radii), ("logit_opacities", logit_opacities)):
+        if t.numel() != n or t.dim() > 2:
+            raise ValueError(f"{name} must be [N] or [N, 1], got {tuple(t.shape)}")
+    if colours.shape != (n, 3):
+        raise ValueError(f"colours must be [N, 3], got {tuple(colours.shape)}")
+    if semantic_logits is not None and (semantic_logits.dim() != 2 or semantic_logits.shape[0] != n):
+        raise ValueError(f"semantic_logits must be [N, C], got {tuple(semantic_logits.shape)}")
+    if camera.width <= 0 or camera.height <= 0:
+        raise ValueError("image width and height must be positive")
+    if settings.near < 0:
+        raise ValueError("settings.near must be >= 0")
+
+
+def rasterize(
+    means: Tensor,  # [N, 3], world frame, metres
+    log_radii: Tensor,  # [N] or [N, 1]; radius = exp(log_radii), metres
+    logit_opacities: Tensor,  # [N] or [N, 1]; opacity = sigmoid(logit_opacities)
+    colours: Tensor,  # [N, 3]; used as given (no activation)
+    camera: Camera,  # OpenCV axes; [3, 3] / [4, 4] or batched [B, 3, 3] / [B, 4, 4]
+    semantic_logits: Tensor | None = None,  # [N, C]; composited as softmax probabilities
+    settings: RasterSettings = RasterSettings(),
+    backend: Backend = "auto",
+) -> RenderOutput:
+    """Render colour, depth, silhouette and semantics of isotropic Gaussians, differentiably.
+
+    Gradients flow to ``means``, ``log_radii``, ``logit_opacities``, ``colours`` and
+    ``semantic_logits``. ``backend="auto"`` takes the CUDA path for CUDA tensors, the Numba kernels
+    on the CPU (the reference if Numba is missing). All backends agree to float rounding.
+    """
+    _validate(means, log_radii, logit_opacities, colours, semantic_logits, camera, settings)
+    name = resolve_backend(backend, means.device)
+    outs = []
+    for b in range(camera.batch_size):
+        cam = camera.view(b)
+        splats = project(means, log_radii, logit_opacities, colours, semantic_logits, cam, settings)
+        image, trans, n_pixels, max_weight, used = _composite(splats, cam.width, cam.height,
+                                                              settings, name)
+        stats = None
+        if settings.with_stats:
+            radii2d = torch.where(n_pixels > 0, splats.radii2d.detach(),
+                                  torch.zeros_like(splats.radii2d))
+            stats = GaussianStats(radii2d, n_pixels.to(image.device), max_weight.to(image.device))
+        outs.append(RenderOutput(
+            colour=image[..., COLOUR_SLICE],
+            depth=image[..., DEPTH_CHANNEL],
+            silhouette=1.0 - trans,
+            semantics=image[..., SEMANTIC_START:],
+            stats=stats,
+            backend=used,
+        ))
+    if not camera.batched:
+        return outs[0]
+    return RenderOutput(
+        colour=torch.stack([o.colour for o in outs]),
+        depth=torch.stack([o.depth for o in outs]),
+        silhouette=torch.stack([o.silhouette for o in outs]),
+        semantics=torch.stack([o.semantics for o in outs]),
+        stats=None if not settings.with_stats else GaussianStats(
+            torch.stack([o.stats.radii2d for o in outs]),
+            torch.stack([o.stats.n_pixels for o in outs]),
+            torch.stack([o.stats.max_weight for o in outs])),
+        backend=outs[0].backend,
+    )
+
+
+def label_image(semantics: Tensor, silhouette: Tensor, min_silhouette: float = 0.5,
+                background: int = -1) -> Tensor:
+    """Argmax class per pixel ([..., H, W] int64), ``background`` where silhouette < threshold
+    or there are no classes."""
+    if semantics.shape[-1] == 0:
+        return torch.full(silhouette.shape, background, dtype=torch.long, device=silhouette.device)
+    labels = semantics.argmax(dim=-1)
+    return torch.where(silhouette >= min_silhouette, labels, torch.full_like(labels, background))
+
+
+def scalar_label_image(semantics: Tensor) -> Tensor:
+    """The paper's rendering sum_i T_i a_i l_i of scalar labels, for one-hot class probabilities:
+    sum_c c * semantics[..., c] ([..., H, W])."""
+    c = torch.arange(semantics.shape[-1], dtype=semantics.dtype, device=semantics.device)
+    return semantics @ c
