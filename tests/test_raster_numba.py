@@ -1,0 +1,267 @@
+"""The Numba fast path against the PyTorch reference: values, every gradient, edge cases."""
+
+import numba
+import pytest
+import torch
+
+from steps.raster import RasterSettings, label_image, rasterize, scalar_label_image
+from steps.raster import numba_kernels as nk
+from steps.raster.scenes import GaussianScene, pinhole_camera, random_scene, room_scene
+
+
+def gaussians_at_pixels(uv, z, r2d, opacity, cam, n_classes=2, seed=0, dtype=torch.float32):
+    """Raw parameters of Gaussians that project to pixel coordinates ``uv`` with radius ``r2d``."""
+    uv, z, r2d, opacity = (torch.as_tensor(t, dtype=torch.float64) for t in (uv, z, r2d, opacity))
+    n = uv.shape[0]
+    k = cam.intrinsics.double()
+    f = 0.5 * (k[0, 0] + k[1, 1])
+    x = (uv[:, 0] - k[0, 2]) * z / k[0, 0]
+    y = (uv[:, 1] - k[1, 2]) * z / k[1, 1]
+    g = torch.Generator().manual_seed(seed)
+    return GaussianScene(torch.stack([x, y, z], 1).to(dtype), torch.log(r2d * z / f).to(dtype),
+                         torch.logit(opacity).to(dtype),
+                         torch.rand(n, 3, generator=g, dtype=torch.float64).to(dtype),
+                         torch.randn(n, n_classes, generator=g, dtype=torch.float64).to(dtype))
+
+
+def render_with_grads(scene: GaussianScene, cam, backend, settings=RasterSettings(), seed=1):
+    """Outputs, and gradients of a fixed random linear loss, for every raw parameter."""
+    p = scene.parameters()
+    sem = p.semantic_logits if p.semantic_logits.shape[1] > 0 else None
+    out = rasterize(p.means, p.log_radii, p.logit_opacities, p.colours, cam, sem, settings,
+                    backend=backend)
+    g = torch.Generator().manual_seed(seed)
+    loss = sum((t * torch.randn(t.shape, generator=g, dtype=t.dtype)).sum() for t in
+               (out.colour, out.depth, out.silhouette, out.semantics))
+    loss.backward()
+    grads = {"means": p.means.grad, "log_radii": p.log_radii.grad,
+             "logit_opacities": p.logit_opacities.grad, "colours": p.colours.grad}
+    if sem is not None:
+        grads["semantic_logits"] = p.semantic_logits.grad
+    images = {"colour": out.colour, "depth": out.depth, "silhouette": out.silhouette,
+              "semantics": out.semantics}
+    return {k: v.detach() for k, v in images.items()}, grads, out
+
+
+def assert_rel_close(actual, expected, tol, name):
+    """Norm-relative error below tol, and elementwise within tol of the largest magnitude."""
+    assert actual.shape == expected.shape, name
+    if expected.numel() == 0:
+        return
+    scale = expected.abs().max().clamp_min(1e-30)
+    err = (actual - expected).norm() / expected.norm().clamp_min(1e-30)
+    assert err <= tol, f"{name}: relative error {err:.3g} > {tol}"
+    worst = (actual - expected).abs().max() / scale
+    assert worst <= 20 * tol, f"{name}: max error {worst:.3g} of max |value|"
+
+
+def compare_backends(scene, cam, settings=RasterSettings(), tol=1e-5):
+    ref_img, ref_grads, ref_out = render_with_grads(scene, cam, "reference", settings)
+    img, grads, out = render_with_grads(scene, cam, "numba", settings)
+    assert out.backend == "numba" and ref_out.backend == "reference"
+    for k in ref_img:
+        assert_rel_close(img[k], ref_img[k], tol, k)
+    for k in ref_grads:
+        assert grads[k] is not None, k
+        assert_rel_close(grads[k], ref_grads[k], tol, "grad " + k)
+    assert torch.equal(out.stats.n_pixels, ref_out.stats.n_pixels)
+    assert_rel_close(out.stats.max_weight, ref_out.stats.max_weight, tol, "max_weight")
+    torch.testing.assert_close(out.stats.radii2d, ref_out.stats.radii2d)
+    return out
+
+
+@pytest.mark.parametrize("seed,n,width,height,classes", [
+    (0, 300, 40, 30, 3),
+    (1, 1000, 37, 29, 0),  # image sizes that are not multiples of the tile size
+    (2, 200, 64, 48, 5),
+])
+def test_random_scenes_match_reference(seed, n, width, height, classes):
+    scene = random_scene(n, n_classes=classes, seed=seed, width=width)
+    compare_backends(scene, pinhole_camera(width, height))
+
+
+def test_room_scene_matches_reference():
+    compare_backends(room_scene(3000, n_classes=4, seed=0, ref_width=80), pinhole_camera(80, 60))
+
+
+def test_equal_depth_grid_matches_reference():
+    # A regular grid of overlapping splats at exactly the same depth: ties broken by index.
+    cam = pinhole_camera(48, 32)
+    ys, xs = torch.meshgrid(torch.arange(2.0, 32.0, 3.0), torch.arange(1.5, 48.0, 2.5), indexing="ij")
+    uv = torch.stack([xs.flatten(), ys.flatten()], 1)
+    n = uv.shape[0]
+    scene = gaussians_at_pixels(uv, torch.full((n,), 2.0), torch.full((n,), 2.0),
+                                torch.linspace(0.2, 0.9, n), cam)
+    compare_backends(scene, cam)
+
+
+def test_border_huge_and_subpixel_splats_match_reference():
+    cam = pinhole_camera(40, 30)
+    uv = torch.tensor([[-5.0, 10.0], [45.0, 3.0], [20.0, -8.0], [12.0, 33.0],  # outside, reaching in
+                       [-200.0, 15.0], [20.0, 400.0],  # far outside
+                       [20.0, 15.0], [5.5, 5.5], [30.25, 20.75], [33.0, 7.0]])
+    r2d = torch.tensor([6.0, 4.0, 9.0, 5.0, 3.0, 3.0, 400.0, 0.05, 0.3, 0.6])  # huge, sub-pixel
+    z = torch.tensor([1.0, 1.5, 2.0, 2.5, 1.0, 1.0, 3.0, 0.7, 0.8, 0.9])
+    o = torch.tensor([0.9, 0.8, 0.7, 0.6, 0.9, 0.9, 0.5, 0.95, 0.95, 0.95])
+    out = compare_backends(gaussians_at_pixels(uv, z, r2d, o, cam), cam)
+    assert out.stats.n_pixels[4] == 0 and out.stats.n_pixels[5] == 0
+    assert out.stats.n_pixels[6] == 40 * 30 and out.stats.n_pixels[7] == 1
+
+
+def test_opaque_stack_matches_reference():
+    # Fully opaque layers: alpha clamps to 0.99 and pixels stop after the first layer (float32).
+    cam = pinhole_camera(24, 20)
+    n = 12
+    uv = torch.tensor([[12.0, 10.0]]).repeat(n, 1) + 0.3 * torch.randn(n, 2,
+                                                                      generator=torch.Generator().manual_seed(0))
+    scene = gaussians_at_pixels(uv, torch.linspace(1.0, 3.0, n), torch.full((n,), 300.0),
+                                torch.full((n,), 0.9999), cam)
+    out = compare_backends(scene, cam)
+    assert torch.allclose(out.silhouette, torch.full_like(out.silhouette, 0.99))
+    assert out.stats.n_pixels[0] == 24 * 20 and (out.stats.n_pixels[1:] == 0).all()
+
+
+def test_gaussians_behind_camera_or_at_near_plane_are_dropped():
+    cam = pinhole_camera(20, 16)
+    p = GaussianScene(torch.tensor([[0.0, 0.0, -1.0], [0.1, 0.0, 0.005], [0.0, 0.0, 0.0]]),
+                      torch.zeros(3), torch.zeros(3), torch.ones(3, 3), torch.zeros(3, 2)).parameters()
+    out = rasterize(p.means, p.log_radii, p.logit_opacities, p.colours, cam, p.semantic_logits,
+                    backend="numba")
+    assert (out.silhouette == 0).all() and (out.stats.n_pixels == 0).all()
+    (out.colour.sum() + out.depth.sum() + out.semantics.sum()).backward()
+    for t in (p.means, p.log_radii, p.logit_opacities, p.colours, p.semantic_logits):
+        assert t.grad is not None and (t.grad == 0).all() and torch.isfinite(t.grad).all()
+
+
+def test_zero_gaussians():
+    cam = pinhole_camera(20, 16)
+    p = GaussianScene(torch.zeros(0, 3), torch.zeros(0), torch.zeros(0), torch.zeros(0, 3),
+                      torch.zeros(0, 4)).parameters()
+    out = rasterize(p.means, p.log_radii, p.logit_opacities, p.colours, cam, p.semantic_logits,
+                    backend="numba")
+    assert out.colour.shape == (16, 20, 3) and out.semantics.shape == (16, 20, 4)
+    assert (out.colour == 0).all() and (out.silhouette == 0).all()
+    (out.colour.sum() + out.silhouette.sum()).backward()
+    assert p.means.grad.shape == (0, 3)
+
+
+def test_float64_fast_path_equals_reference():
+    scene = random_scene(300, n_classes=3, seed=5, width=40, dtype=torch.float64)
+    compare_backends(scene, pinhole_camera(40, 30, dtype=torch.float64), tol=1e-10)
+
+
+def test_fast_path_gradcheck_float64():
+    scene = random_scene(8, n_classes=2, seed=3, width=10, radius_px_range=(1.0, 3.0),
+                         dtype=torch.float64)
+    cam = pinhole_camera(10, 8, dtype=torch.float64)
+    weights = torch.randn(8, 10, 3 + 1 + 1 + 2, generator=torch.Generator().manual_seed(0),
+                          dtype=torch.float64)
+
+    def f(means, log_radii, logits, colours, sem):
+        out = rasterize(means, log_radii, logits, colours, cam, sem, backend="numba")
+        stacked = torch.cat([out.colour, out.depth[..., None], out.silhouette[..., None],
+                             out.semantics], -1)
+        return (stacked * weights).sum(dim=(0, 1))
+
+    inputs = tuple(t.detach().clone().requires_grad_() for t in
+                   (scene.means, scene.log_radii, scene.logit_opacities, scene.colours,
+                    scene.semantic_logits))
+    assert torch.autograd.gradcheck(f, inputs, eps=1e-6, atol=1e-6, rtol=1e-4)
+
+
+def test_float32_gradients_match_finite_differences_of_float64():
+    # The float32 kernels (polynomial exp) against central differences of the float64 path.
+    scene = random_scene(6, n_classes=2, seed=4, width=12, radius_px_range=(1.5, 3.0))
+    fields = ("means", "log_radii", "logit_opacities", "colours", "semantic_logits")
+    weights = torch.randn(9, 12, 3 + 1 + 1 + 2, generator=torch.Generator().manual_seed(1),
+                          dtype=torch.float64)
+
+    def loss(params, dtype):
+        cam = pinhole_camera(12, 9, dtype=dtype)
+        out = rasterize(*params[:4], cam, params[4], backend="numba")
+        stacked = torch.cat([out.colour, out.depth[..., None], out.silhouette[..., None],
+                             out.semantics], -1)
+        return (stacked * weights.to(dtype)).sum()
+
+    p32 = [getattr(scene, f).detach().clone().requires_grad_() for f in fields]
+    loss(p32, torch.float32).backward()
+    p64 = [getattr(scene, f).double() for f in fields]
+    eps = 1e-6
+    for j, name in enumerate(fields):
+        fd = torch.zeros_like(p64[j])
+        for idx in range(fd.numel()):
+            plus = [t.clone() for t in p64]
+            minus = [t.clone() for t in p64]
+            plus[j].view(-1)[idx] += eps
+            minus[j].view(-1)[idx] -= eps
+            fd.view(-1)[idx] = (loss(plus, torch.float64) - loss(minus, torch.float64)) / (2 * eps)
+        assert_rel_close(p32[j].grad.double(), fd, 1e-4, name)
+
+
+def test_deterministic_and_independent_of_thread_count():
+    scene = random_scene(2000, n_classes=2, seed=7, width=64)
+    cam = pinhole_camera(64, 48)
+    before = numba.get_num_threads()
+    try:
+        runs = []
+        for threads in (before, 1, before):
+            numba.set_num_threads(threads)
+            runs.append(render_with_grads(scene, cam, "numba"))
+    finally:
+        numba.set_num_threads(before)
+    for img, grads, _ in runs[1:]:
+        for k in img:
+            assert torch.equal(img[k], runs[0][0][k]), k
+        for k in grads:
+            assert torch.equal(grads[k], runs[0][1][k]), k
+
+
+def test_batched_cameras_equal_single_renders():
+    scene = random_scene(400, n_classes=2, seed=8, width=32)
+    cams = [pinhole_camera(32, 24)]
+    e = torch.eye(4)
+    e[:3, 3] = torch.tensor([0.2, -0.1, 0.3])
+    cams.append(pinhole_camera(32, 24, world_to_camera=e))
+    batch = type(cams[0])(torch.stack([c.intrinsics for c in cams]),
+                          torch.stack([c.world_to_camera for c in cams]), 32, 24)
+    out = rasterize(scene.means, scene.log_radii, scene.logit_opacities, scene.colours, batch,
+                    scene.semantic_logits, backend="numba")
+    assert out.colour.shape == (2, 24, 32, 3) and out.stats.n_pixels.shape == (2, 400)
+    for b, cam in enumerate(cams):
+        single = rasterize(scene.means, scene.log_radii, scene.logit_opacities, scene.colours, cam,
+                           scene.semantic_logits, backend="numba")
+        assert torch.equal(out.colour[b], single.colour)
+        assert torch.equal(out.semantics[b], single.semantics)
+
+
+def test_semantics_and_label_helpers():
+    cam = pinhole_camera(16, 12)
+    uv = torch.tensor([[4.0, 6.0], [12.0, 6.0]])
+    scene = gaussians_at_pixels(uv, torch.tensor([1.0, 1.0]), torch.tensor([2.0, 2.0]),
+                                torch.tensor([0.99, 0.99]), cam, n_classes=3)
+    logits = torch.tensor([[10.0, -10.0, -10.0], [-10.0, -10.0, 10.0]])
+    out = rasterize(scene.means, scene.log_radii, scene.logit_opacities, scene.colours, cam,
+                    logits, backend="numba")
+    torch.testing.assert_close(out.semantics.sum(-1), out.silhouette, rtol=1e-5, atol=1e-6)
+    labels = label_image(out.semantics, out.silhouette)
+    assert labels[6, 4] == 0 and labels[6, 12] == 2 and labels[0, 0] == -1
+    scalar = scalar_label_image(out.semantics)
+    torch.testing.assert_close(scalar[6, 12], 2.0 * out.silhouette[6, 12], rtol=1e-4, atol=1e-5)
+
+
+def test_memory_is_linear_in_entries_and_pixels():
+    # The plan holds O(splats + tile entries + pixels) numbers, never splats x pixels.
+    from steps.raster.numba_backend import _plan
+    from steps.raster.projection import project
+
+    scene = room_scene(20000, seed=1, ref_width=160)
+    cam = pinhole_camera(160, 120)
+    st = RasterSettings()
+    splats = project(scene.means, scene.log_radii, scene.logit_opacities, scene.colours, None, cam,
+                     st)
+    plan = _plan(splats, 160, 120, st)
+    n_entries = plan.entry_splat.shape[0]
+    total = sum(a.size for a in vars(plan).values() if hasattr(a, "size"))
+    assert total <= 20 * 20000 + 4 * n_entries + 4 * 160 * 120
+    assert n_entries <= 4 * 20000  # one- or two-pixel splats touch few 16 x 16 tiles
+    assert plan.tile_start.shape[0] == -(-160 // nk.TILE_W) * -(-120 // nk.TILE_H) + 1
