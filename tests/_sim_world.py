@@ -1,7 +1,8 @@
 """The tiny synthetic world for the simulator tests, built once per test session.
 
-Stand-in for the lead's ``tiny_world`` fixture (tests/conftest.py): same attributes. Set
-``SIM_TEST_WORLD=DIR`` to build into (and reuse across sessions) DIR instead of a temporary folder.
+``world_fixture(request, tmp_path_factory)`` returns the shared ``tiny_world`` fixture of
+tests/conftest.py when there is one, else builds the same world here (same attributes). Set
+``SIM_TEST_WORLD=DIR`` to build into and reuse DIR across sessions instead (development).
 """
 
 from __future__ import annotations
@@ -9,6 +10,8 @@ from __future__ import annotations
 import os
 from dataclasses import dataclass
 from pathlib import Path
+
+import pytest
 
 from steps import config as cfg
 from steps.datasets.iin import write_scene_episodes, write_split_index
@@ -46,3 +49,13 @@ def tiny_world(tmp_root: Path) -> TinyWorld:
         write_split_index(episodes_root / SPLIT / f"{SPLIT}.json.gz")
     _CACHE["world"] = TinyWorld(config, SPLIT, scene, paths, episodes_root)
     return _CACHE["world"]
+
+
+def world_fixture(request, tmp_path_factory):
+    """The session's tiny world: SIM_TEST_WORLD, else conftest's ``tiny_world``, else built here."""
+    if not os.environ.get("SIM_TEST_WORLD"):
+        try:
+            return request.getfixturevalue("tiny_world")
+        except pytest.FixtureLookupError:
+            pass
+    return tiny_world(tmp_path_factory.mktemp("sim_world"))

@@ -16,12 +16,12 @@ from steps.sim.interface import Action
 from steps.sim.params import simulator_params
 from steps.sim.runner import run_episode
 
-from _sim_world import tiny_world
+from _sim_world import world_fixture
 
 
 @pytest.fixture(scope="session")
-def _tiny_world(tmp_path_factory):
-    return tiny_world(tmp_path_factory.mktemp("sim_world"))
+def _tiny_world(request, tmp_path_factory):
+    return world_fixture(request, tmp_path_factory)
 
 
 @pytest.fixture(scope="module")

@@ -18,12 +18,12 @@ from steps.sim.metrics import episode_metrics
 from steps.sim.params import simulator_params
 from steps.sim.runner import METRICS_COLUMNS, TRAJECTORY_COLUMNS, read_metrics, run_episode, run_episodes
 
-from _sim_world import tiny_world
+from _sim_world import world_fixture
 
 
 @pytest.fixture(scope="session")
-def _tiny_world(tmp_path_factory):
-    return tiny_world(tmp_path_factory.mktemp("sim_world"))
+def _tiny_world(request, tmp_path_factory):
+    return world_fixture(request, tmp_path_factory)
 
 
 def _small(config):

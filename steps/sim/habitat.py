@@ -32,9 +32,9 @@ from ..geometry import pose_matrix, quat_from_yaw, yaw_from_quat
 from .interface import Action, AgentState, Observation, SemanticObject, SimulatorParams, heading_vector
 
 INSTALL_HINT = (
-    "the habitat_sim backend needs habitat-sim, which is installed with conda, not pip: "
-    "`conda install -c conda-forge -c aihabitat habitat-sim=0.3.3 withbullet headless` "
-    "(see docs/habitat.md), or set simulator.backend: builtin"
+    "the habitat_sim backend needs habitat-sim, which is not on PyPI: install it with conda, "
+    "`conda install -c conda-forge -c aihabitat habitat-sim=0.3.3 withbullet headless` (Python 3.9 builds), "
+    "or build v0.3.3 from source for this Python (docs/habitat.md); or set simulator.backend: builtin"
 )
 RGB_UUID, DEPTH_UUID, SEMANTIC_UUID = "rgb", "depth", "semantic"
 GOAL_SENSOR_UUID = "instance_imagegoal_sensor"  # habitat-lab's f"{cls_uuid}_sensor"
