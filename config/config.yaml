@@ -13,8 +13,9 @@ world:
       scenes: 3
       episodes_per_scene: 20
   scene:
-    area_m2: [45.0, 130.0]  # navigable-ish floor area drawn per scene, m^2
-    rooms: [3, 6]
+    area_m2: [60.0, 170.0]  # floor area drawn per scene, m^2
+    navigable_m2: [40.0, 150.0]  # a scene is redrawn until its navigable area is in this range, m^2
+    rooms: [4, 7]
     wall_height: 2.6        # m
     door_width: 1.0         # m
     chairs_per_dining_table: [4, 6]
@@ -24,7 +25,7 @@ world:
     obstacle_min_height: 0.05  # m; lower geometry (rugs) is walkable
   episodes:
     image_goals_per_object: 4
-    image_goal_candidates: 40
+    image_goal_candidates: 100
     image_size: 512         # px, square goal images
     hfov_range: [60, 120]   # deg, integer
     camera_height_range: [0.8, 1.5]   # m above the floor

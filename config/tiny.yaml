@@ -10,6 +10,7 @@ world:
       episodes_per_scene: 5
   scene:
     area_m2: [30.0, 38.0]
+    navigable_m2: [8.0, 40.0]
     rooms: [2, 3]
   episodes:
     image_goals_per_object: 2

@@ -42,8 +42,9 @@ properties:
         additionalProperties: false
         default: {}
         properties:
-          area_m2: {$ref: "#/definitions/range_number", default: [45.0, 130.0]}
-          rooms: {$ref: "#/definitions/range_integer", default: [3, 6]}
+          area_m2: {$ref: "#/definitions/range_number", default: [60.0, 170.0], description: floor area drawn per scene (m^2)}
+          navigable_m2: {$ref: "#/definitions/range_number", default: [40.0, 150.0], description: accepted navigable area (m^2)}
+          rooms: {$ref: "#/definitions/range_integer", default: [4, 7]}
           wall_height: {type: number, minimum: 2.0, maximum: 4.0, default: 2.6}
           door_width: {type: number, minimum: 0.8, maximum: 2.0, default: 1.0}
           chairs_per_dining_table: {$ref: "#/definitions/range_integer", default: [4, 6]}
@@ -61,7 +62,7 @@ properties:
         default: {}
         properties:
           image_goals_per_object: {type: integer, minimum: 1, maximum: 200, default: 4}
-          image_goal_candidates: {type: integer, minimum: 1, maximum: 2000, default: 40}
+          image_goal_candidates: {type: integer, minimum: 1, maximum: 2000, default: 100}
           image_size: {type: integer, minimum: 64, maximum: 2048, default: 512}
           hfov_range: {$ref: "#/definitions/range_integer", default: [60, 120]}
           camera_height_range: {$ref: "#/definitions/range_number", default: [0.8, 1.5]}

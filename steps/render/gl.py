@@ -127,7 +127,6 @@ class MeshRenderer:
                 texture = self.ctx.texture((image.shape[1], image.shape[0]), 3, np.ascontiguousarray(image[::-1]).tobytes())
                 texture.build_mipmaps()
                 texture.filter = (moderngl.LINEAR_MIPMAP_LINEAR, moderngl.LINEAR)
-                texture.anisotropy = 8.0
                 texture.repeat_x = texture.repeat_y = True
                 gl_textures.append(texture)
                 self._textures.append(texture)

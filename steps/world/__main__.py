@@ -30,6 +30,9 @@ from .params import episode_params, navgrid_params, scene_params
 from .scene import Scene, generate_scene
 
 
+MAX_SCENE_ATTEMPTS = 20
+
+
 def scene_id_path(config: dict, split: str, name: str) -> str:
     """The episode's ``scene_id``: the .glb path relative to ``results/world/scene_datasets``."""
     return f"{config['world']['scene_dataset']}/{split}/{name}/{name}.glb"
@@ -43,12 +46,22 @@ def scene_dataset_config_path(config: dict) -> str:
 def build_scene(config: dict, split: str, name: str) -> tuple[Scene, NavGrid, int]:
     """The furnished scene and its navigation grid (pure function of the config)."""
     index = cfg.scene_index(config, split, name)
-    seed = cfg.scene_seed(config, split, index)
-    scene = generate_scene(name, seed, scene_params(config))
-    floors = [p for o in scene.objects if o.category == "floor" for p in o.parts]
-    others = [p for o in scene.objects if o.category not in ("floor", "ceiling") for p in o.parts]
-    grid = build_navgrid(floors, others, navgrid_params(config))
-    return scene, grid, seed
+    low, high = config["world"]["scene"]["navigable_m2"]
+    areas = []
+    for attempt in range(MAX_SCENE_ATTEMPTS):
+        # Redraw (deterministically) until the navigable area is in the configured range.
+        seed = cfg.scene_seed(config, split, index) + attempt
+        scene = generate_scene(name, seed, scene_params(config))
+        floors = [p for o in scene.objects if o.category == "floor" for p in o.parts]
+        others = [p for o in scene.objects if o.category not in ("floor", "ceiling") for p in o.parts]
+        grid = build_navgrid(floors, others, navgrid_params(config))
+        if low <= grid.navigable_area <= high:
+            return scene, grid, seed
+        areas.append(round(grid.navigable_area, 1))
+    raise ValueError(
+        f"scene {name}: no draw of {MAX_SCENE_ATTEMPTS} had a navigable area within world.scene.navigable_m2 "
+        f"[{low}, {high}] m^2 (got {areas}); widen navigable_m2 or change area_m2"
+    )
 
 
 def build_episodes(config: dict, split: str, name: str, paths: ScenePaths) -> tuple[SceneEpisodes, MeshRenderer]:

@@ -33,7 +33,7 @@ AGENT_SENSOR_ASPECT = 480 / 640  # width / height
 @dataclass(frozen=True)
 class EpisodeParams:
     image_goals_per_object: int = 4
-    image_goal_candidates: int = 40
+    image_goal_candidates: int = 100
     image_size: int = 512
     hfov_range: tuple[int, int] = (60, 120)
     camera_height_range: tuple[float, float] = (0.8, 1.5)

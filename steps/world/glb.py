@@ -1,7 +1,8 @@
 """Binary glTF 2.0 (``.glb``) writing and reading for the synthetic scenes.
 
 Layout written (and the only one read back; see docs/formats.md): one node per annotated object
-named ``object_<id>`` with ``extras = {"object_id", "category", "label", "region_id"}``, one mesh
+named ``object_<id>`` with ``extras = {"object_id", "category", "label", "region_id", "materials"}``
+(``materials``: the object's material indices in its texture order), one mesh
 per node, one primitive per textured part (POSITION, NORMAL, TEXCOORD_0, uint32 indices), one
 material per texture (``pbrMetallicRoughness.baseColorTexture``, unlit), images as embedded JPEG.
 Coordinates are habitat's world frame (metres, +y up), so no node transforms are used.
@@ -89,7 +90,8 @@ def write_glb(path: Path, objects: list[GlbObject], jpeg_quality: int = 92) -> N
         nodes.append({
             "name": f"object_{obj.object_id}",
             "mesh": len(meshes) - 1,
-            "extras": {"object_id": obj.object_id, "category": obj.category, "label": obj.label, "region_id": obj.region_id},
+            "extras": {"object_id": obj.object_id, "category": obj.category, "label": obj.label, "region_id": obj.region_id,
+                       "materials": material_ids},
         })
     while len(blob) % 4:
         blob.append(0)
@@ -169,14 +171,16 @@ def read_glb(path: Path) -> list[GlbObject]:
         extras = node.get("extras", {})
         if "object_id" not in extras or "mesh" not in node:
             raise ValueError(f"{path}: node {node.get('name')!r} lacks extras.object_id or a mesh")
-        local_materials: dict[int, int] = {}
-        images: list[np.ndarray] = []
+        # The object's textures in their original order (extras.materials), else by first use.
+        order = list(extras.get("materials", []))
+        for p in document["meshes"][node["mesh"]]["primitives"]:
+            if p["material"] not in order:
+                order.append(p["material"])
+        local_materials = {material: k for k, material in enumerate(order)}
+        images = [texture_of(material) for material in order]
         prims = []
         for p in document["meshes"][node["mesh"]]["primitives"]:
             material = p["material"]
-            if material not in local_materials:
-                local_materials[material] = len(images)
-                images.append(texture_of(material))
             prims.append(Primitive(
                 accessor(p["attributes"]["POSITION"]).astype(np.float32),
                 accessor(p["attributes"]["NORMAL"]).astype(np.float32),

@@ -28,8 +28,8 @@ PLACEMENT_CELL = 0.05  # metres, the grid that keeps furniture apart and the flo
 class SceneParams:
     """Hyper-parameters of one floor, from the ``world.scene`` config section."""
 
-    area_m2: tuple[float, float] = (45.0, 130.0)
-    rooms: tuple[int, int] = (3, 6)
+    area_m2: tuple[float, float] = (60.0, 170.0)  # floor area drawn, m^2
+    rooms: tuple[int, int] = (4, 7)
     wall_height: float = 2.6  # metres
     door_width: float = 1.0  # metres
     chairs_per_dining_table: tuple[int, int] = (4, 6)
@@ -207,6 +207,16 @@ class _Occupancy:
         return True
 
 
+# What large rooms get more of, by room kind (drawn uniformly, repeats allowed).
+EXTRA_FURNITURE = {
+    "living": ("chair", "plant", "cabinet", "shelf", "sofa", "table", "picture"),
+    "bedroom": ("chair", "plant", "cabinet", "shelf", "picture"),
+    "bathroom": ("plant", "cabinet", "picture"),
+    "dining": ("chair", "plant", "cabinet", "shelf"),
+    "office": ("chair", "plant", "cabinet", "shelf"),
+}
+
+
 def _wall_pose(rng: np.random.Generator, room: Room, depth: float, width: float, lift: float = 0.0):
     """A placement with the object's back against one of the room's walls, facing in."""
     side = int(rng.integers(4))
@@ -228,6 +238,8 @@ def _wall_pose(rng: np.random.Generator, room: Room, depth: float, width: float,
 
 
 def _free_pose(rng: np.random.Generator, room: Room, radius: float, any_yaw: bool):
+    if min(room.width, room.depth) < 2 * (radius + 0.2):
+        raise ValueError("room too small for the object")
     x = rng.uniform(room.x0 + radius + 0.2, room.x1 - radius - 0.2)
     z = rng.uniform(room.z0 + radius + 0.2, room.z1 - radius - 0.2)
     yaw = rng.uniform(-math.pi, math.pi) if any_yaw else float(rng.integers(4)) * math.pi / 2
@@ -291,7 +303,10 @@ class _Furnisher:
         table = build_table(self.rng, "dining")
         tw, td = table.footprint
         for _ in range(30):
-            (x, z), yaw = _free_pose(self.rng, room, max(tw, td) / 2 + 0.6, any_yaw=False)
+            try:
+                (x, z), yaw = _free_pose(self.rng, room, max(tw, td) / 2 + 0.6, any_yaw=False)
+            except ValueError:  # the room is too small for a dining set
+                return
             placed = self._add(table, room, (x, z), yaw)
             if placed is not None:
                 break
@@ -380,6 +395,10 @@ class _Furnisher:
             put("picture", self.count(0, 1))
         else:
             raise ValueError(f"unknown room kind {room.kind!r}")
+        # Large rooms get more furniture, as real homes do: one more piece per ~10 m^2 past 12 m^2.
+        pool = EXTRA_FURNITURE[room.kind]
+        for _ in range(max(0, int((room.area - 12.0) / 10.0))):
+            put(pool[int(self.rng.integers(len(pool)))])
 
 
 def generate_scene(scene_id: str, seed: int, params: SceneParams) -> Scene:

@@ -1,0 +1,24 @@
+# GaussNav (Gaussian Splatting for Visual Navigation) for Instance ImageGoal Navigation.
+# Stages: world -> (explore -> observations HDF5 -> Semantic Gaussian checkpoints -> instance renders
+# -> match tables -> navigation episodes -> metrics). See README.md for the results/ layout.
+import os
+
+from snakemake.utils import min_version, validate
+
+min_version("9.0")
+
+
+configfile: os.path.join(workflow.basedir, "config", "config.yaml")
+
+
+validate(config, os.path.join(workflow.basedir, "config", "schemas", "config.schema.yaml"))
+
+
+include: "rules/common.smk"
+include: "rules/world.smk"
+
+
+rule all:
+    input:
+        get_final_targets,
+    default_target: True

@@ -1,0 +1,69 @@
+"""Shared fixtures: the tiny world, built once per test session by a real Snakemake run."""
+
+from __future__ import annotations
+
+import os
+import subprocess
+import sys
+from dataclasses import dataclass
+from pathlib import Path
+
+import pytest
+
+from steps import config as cfg
+from steps.world.files import ScenePaths
+
+REPO = Path(__file__).resolve().parents[1]
+TINY_CONFIG = REPO / "config" / "tiny.yaml"
+FIXTURE_DATASET = REPO.parent / "shared" / "fixtures" / "iin_hm3d_v3_val_mini"
+
+
+def snakemake(workdir: Path, *args: str, check: bool = True) -> subprocess.CompletedProcess:
+    """Run the repository's workflow with ``workdir`` as its working directory."""
+    env = dict(os.environ)
+    env["PATH"] = f"{Path(sys.executable).parent}{os.pathsep}{env.get('PATH', '')}"
+    env.setdefault("OMP_WAIT_POLICY", "passive")
+    command = [sys.executable, "-m", "snakemake", "--snakefile", str(REPO / "Snakefile"), "--directory", str(workdir), *args]
+    result = subprocess.run(command, capture_output=True, text=True, env=env)
+    if check and result.returncode != 0:
+        raise AssertionError(f"snakemake {' '.join(args)} failed ({result.returncode}):\n{result.stdout[-4000:]}\n{result.stderr[-4000:]}")
+    return result
+
+
+@dataclass
+class TinyWorld:
+    root: Path  # the Snakemake working directory
+    config: dict
+    split: str
+    scene: str
+    scene_paths: ScenePaths
+    episodes_root: Path  # holds {split}/{split}.json.gz and {split}/content/
+    figures: Path
+
+
+@pytest.fixture(scope="session")
+def tiny_config() -> dict:
+    return cfg.load(cfg.DEFAULT_CONFIG_PATH, [TINY_CONFIG])
+
+
+@pytest.fixture(scope="session")
+def tiny_world(tmp_path_factory, tiny_config) -> TinyWorld:
+    root = tmp_path_factory.mktemp("tiny_world")
+    split = "val"
+    scene = cfg.scene_names(tiny_config, split)[0]
+    dataset = tiny_config["world"]["scene_dataset"]
+    targets = [
+        f"results/world/episodes/{split}/{split}.json.gz",
+        f"results/world/figures/{split}/{scene}.topdown.png",
+        f"results/world/figures/{split}/{scene}.goals.png",
+    ]
+    snakemake(root, *targets, "--cores", "2", "--configfile", str(TINY_CONFIG))
+    return TinyWorld(
+        root=root,
+        config=tiny_config,
+        split=split,
+        scene=scene,
+        scene_paths=ScenePaths(root / "results/world/scene_datasets" / dataset / split / scene, scene),
+        episodes_root=root / "results/world/episodes",
+        figures=root / "results/world/figures" / split,
+    )
