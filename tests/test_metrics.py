@@ -102,3 +102,18 @@ def test_summary_means():
 def test_mismatched_lengths_are_rejected():
     with pytest.raises(ValueError):
         episode_metrics([[0, 0, 0]], [1.0], [F], [False], 0.1)
+
+
+def test_documented_simulator_config_block_is_the_default():
+    """docs/simulator.md's YAML block and the dataclass defaults agree."""
+    import re
+    from pathlib import Path
+
+    import yaml
+
+    from steps.sim.interface import SimulatorParams
+    from steps.sim.params import simulator_params
+
+    text = (Path(__file__).resolve().parents[1] / "docs" / "simulator.md").read_text()
+    block = re.search(r"```yaml\n(simulator:.*?)```", text, re.S).group(1)
+    assert simulator_params(yaml.safe_load(block)) == SimulatorParams()
