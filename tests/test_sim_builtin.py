@@ -13,7 +13,7 @@ from steps.datasets.iin import read_split
 from steps.geometry import intrinsics, quat_from_yaw, yaw_from_quat
 from steps.render.gl import MeshRenderer
 from steps.sim.builtin import BuiltinSimulator, wrap_angle
-from steps.sim.interface import Action, AgentState, SensorParams, Simulator, SimulatorParams, view_point_positions
+from steps.sim.interface import Action, AgentState, SensorParams, Simulator, view_point_positions
 from steps.sim.params import simulator_params
 from steps.world.episodes import coverage
 from steps.world.files import load_mesh_objects, load_metadata

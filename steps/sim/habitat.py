@@ -245,7 +245,8 @@ class HabitatSimulator:
 
     def _remove_goal_sensor(self, agent) -> None:
         del self.sim._sensors[GOAL_SENSOR_UUID]
-        self._hs.bindings.SensorFactory.delete_subtree_sensor(agent.scene_node, GOAL_SENSOR_UUID)
+        bindings = importlib.import_module("habitat_sim.bindings")  # habitat-lab: `from habitat_sim import bindings`
+        bindings.SensorFactory.delete_subtree_sensor(agent.scene_node, GOAL_SENSOR_UUID)
         del agent._sensors[GOAL_SENSOR_UUID]
         agent.agent_config.sensor_specifications = [
             s for s in agent.agent_config.sensor_specifications if s.uuid != GOAL_SENSOR_UUID
