@@ -11,6 +11,10 @@ min_version("9.0")
 configfile: os.path.join(workflow.basedir, "config", "config.yaml")
 
 
+# Our validator first: it fills defaults, checks every variant and names the offending key.
+from steps import config as cfg
+
+cfg.validate(config, source="Snakemake config")
 validate(config, os.path.join(workflow.basedir, "config", "schemas", "config.schema.yaml"))
 
 

@@ -1,8 +1,6 @@
 # Input functions and shared settings. Everything that computes lives in steps/.
 from steps import config as cfg
 
-cfg.validate(config, source="Snakemake config")  # variants too; names the key on error
-
 
 wildcard_constraints:
     split="[a-z][a-z0-9_]*",
