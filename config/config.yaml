@@ -45,4 +45,44 @@ agent:
   height: 1.41              # m
   sensor_height: 1.31       # m
 
+simulator:
+  backend: builtin          # builtin (the synthetic world) | habitat_sim (HM3D, docs/habitat.md)
+  turn_angle: 30.0          # deg per turn_left / turn_right (IIN benchmark; the paper's text says 25)
+  forward_step: 0.25        # m per move_forward
+  allow_sliding: false      # habitat's allow_sliding: slide along obstacles instead of stopping
+  success_distance: 0.1     # m; success = STOP with distance_to_goal (nearest view point) below this
+  max_steps: 1000           # actions per episode, STOP included
+  collision_substep: 0.01   # m; the built-in backend checks move_forward every this far
+  sensor:                   # the agent's RGB-D + semantic camera at agent.sensor_height (IIN v3 Stretch)
+    width: 480              # px
+    height: 640             # px
+    hfov: 42.0              # deg, horizontal
+    min_depth: 0.5          # m; depth is clipped to [min_depth, max_depth] as habitat-lab does
+    max_depth: 5.0          # m
+  habitat:                  # read only by backend: habitat_sim
+    scenes_dir: data/scene_datasets  # the episodes' scene_id is relative to this
+    scene_dataset_config: ""         # "" = each episode's own scene_dataset_config
+    gpu_device_id: 0
+    recompute_navmesh: false         # rebuild the navmesh for agent.radius / agent.height at load
+
+explore:                    # frontier exploration in the first episode of each scene
+  max_steps: 1500           # actions
+  map_cell: 0.05            # m, the agent's exploration / obstacle maps
+  map_size: 40.0            # m, side of the map around the start
+  obstacle_band: [0.35, 0.85]  # m above the floor: depth points in it are obstacles
+  pixel_stride: 4           # depth pixels used for mapping: every k-th row and column
+  obstacle_margin: 0.05     # m added to agent.radius when planning
+  min_frontier_cells: 6
+  goal_reached: 0.35        # m
+  waypoint_cells: 5         # cells, ring of the short-term goal
+  stuck_steps: 12
+  blacklist_radius: 0.6     # m
+  initial_spin: true
+  keep:                     # which frames go to the observation store
+    mode: pose_change       # every | every_k | pose_change
+    every_k: 1              # with mode every_k
+    min_translation: 0.4    # m, with mode pose_change
+    min_rotation: 50.0      # deg, with mode pose_change
+  compression_level: 4      # gzip level of the HDF5 datasets
+
 variants: {}                # name -> overrides of the sections above (see README, "Variants")

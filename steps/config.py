@@ -29,6 +29,7 @@ BASE_VARIANT = "default"
 # sections and on those of every stage before it.
 STAGE_SECTIONS: dict[str, tuple[str, ...]] = {
     "world": ("seed", "world", "agent"),
+    "explore": ("simulator", "explore"),
 }
 STAGE_ORDER = tuple(STAGE_SECTIONS)
 

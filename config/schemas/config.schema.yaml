@@ -84,6 +84,64 @@ properties:
       radius: {type: number, exclusiveMinimum: 0.0, maximum: 1.0, default: 0.17}
       height: {type: number, exclusiveMinimum: 0.0, maximum: 3.0, default: 1.41}
       sensor_height: {type: number, exclusiveMinimum: 0.0, maximum: 3.0, default: 1.31}
+  simulator:
+    type: object
+    additionalProperties: false
+    default: {}
+    properties:
+      backend: {enum: [builtin, habitat_sim], default: builtin}
+      turn_angle: {type: number, exclusiveMinimum: 0, maximum: 180, default: 30.0, description: deg}
+      forward_step: {type: number, exclusiveMinimum: 0, maximum: 2, default: 0.25, description: m}
+      allow_sliding: {type: boolean, default: false}
+      success_distance: {type: number, exclusiveMinimum: 0, maximum: 5, default: 0.1, description: m}
+      max_steps: {type: integer, minimum: 1, maximum: 100000, default: 1000}
+      collision_substep: {type: number, exclusiveMinimum: 0, maximum: 0.25, default: 0.01, description: m}
+      sensor:
+        type: object
+        additionalProperties: false
+        default: {}
+        properties:
+          width: {type: integer, minimum: 8, maximum: 4096, default: 480}
+          height: {type: integer, minimum: 8, maximum: 4096, default: 640}
+          hfov: {type: number, exclusiveMinimum: 0, exclusiveMaximum: 180, default: 42.0}
+          min_depth: {type: number, minimum: 0, default: 0.5}
+          max_depth: {type: number, exclusiveMinimum: 0, default: 5.0}
+      habitat:
+        type: object
+        additionalProperties: false
+        default: {}
+        properties:
+          scenes_dir: {type: string, default: data/scene_datasets}
+          scene_dataset_config: {type: string, default: ""}
+          gpu_device_id: {type: integer, minimum: 0, default: 0}
+          recompute_navmesh: {type: boolean, default: false}
+  explore:
+    type: object
+    additionalProperties: false
+    default: {}
+    properties:
+      max_steps: {type: integer, minimum: 1, maximum: 100000, default: 1500}
+      map_cell: {type: number, exclusiveMinimum: 0, maximum: 0.5, default: 0.05}
+      map_size: {type: number, exclusiveMinimum: 1, maximum: 500, default: 40.0}
+      obstacle_band: {$ref: "#/definitions/range_number", default: [0.35, 0.85]}
+      pixel_stride: {type: integer, minimum: 1, maximum: 64, default: 4}
+      obstacle_margin: {type: number, minimum: 0, maximum: 1, default: 0.05}
+      min_frontier_cells: {type: integer, minimum: 1, default: 6}
+      goal_reached: {type: number, exclusiveMinimum: 0, default: 0.35}
+      waypoint_cells: {type: integer, minimum: 1, maximum: 50, default: 5}
+      stuck_steps: {type: integer, minimum: 1, default: 12}
+      blacklist_radius: {type: number, minimum: 0, default: 0.6}
+      initial_spin: {type: boolean, default: true}
+      keep:
+        type: object
+        additionalProperties: false
+        default: {}
+        properties:
+          mode: {enum: [every, every_k, pose_change], default: pose_change}
+          every_k: {type: integer, minimum: 1, default: 1}
+          min_translation: {type: number, minimum: 0, default: 0.4}
+          min_rotation: {type: number, minimum: 0, default: 50.0}
+      compression_level: {type: integer, minimum: 0, maximum: 9, default: 4}
   variants:
     type: object
     default: {}

@@ -1,0 +1,126 @@
+"""One scene's exploration episode: drive the frontier explorer and record the frames it keeps."""
+
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass, field
+
+import numpy as np
+from tqdm import tqdm
+
+from ..datasets.iin import Episode
+from ..geometry import intrinsics
+from ..sim.interface import Action, Observation, Simulator
+from .frontier import ExplorerParams, FrontierExplorer
+from .mapping import MappingParams
+from .store import Frame, ObservationWriter
+
+
+@dataclass(frozen=True)
+class KeepParams:
+    mode: str = "pose_change"  # "every" | "every_k" | "pose_change"
+    every_k: int = 1  # steps, with mode every_k
+    min_translation: float = 0.4  # metres since the last kept frame, with mode pose_change
+    min_rotation: float = 50.0  # degrees since the last kept frame, with mode pose_change
+
+    def __post_init__(self) -> None:
+        if self.mode not in ("every", "every_k", "pose_change"):
+            raise ValueError(f"explore.keep.mode must be every, every_k or pose_change, got {self.mode!r}")
+
+
+class FrameSelector:
+    """Decides which observations go to the store."""
+
+    def __init__(self, params: KeepParams):
+        self.params = params
+        self._last: np.ndarray | None = None
+
+    def keep(self, step: int, c2w: np.ndarray) -> bool:
+        p = self.params
+        if self._last is None or p.mode == "every":
+            decision = True
+        elif p.mode == "every_k":
+            decision = step % p.every_k == 0
+        else:
+            moved = float(np.linalg.norm(c2w[:3, 3] - self._last[:3, 3]))
+            cos = (np.trace(self._last[:3, :3].T @ c2w[:3, :3]) - 1.0) / 2.0
+            turned = math.degrees(math.acos(max(-1.0, min(1.0, cos))))
+            decision = moved >= p.min_translation or turned >= p.min_rotation
+        if decision:
+            self._last = np.array(c2w)
+        return decision
+
+
+@dataclass
+class ExploreResult:
+    steps: int
+    frames_kept: int
+    collisions: int
+    goals_abandoned: int
+    finished_reason: str
+    seconds: float
+    trajectory: np.ndarray  # [T, 3] agent floor positions per step
+    explorer: FrontierExplorer = field(repr=False)
+
+    def stats(self) -> dict:
+        maps = self.explorer.maps
+        return {
+            "steps": self.steps,
+            "frames_kept": self.frames_kept,
+            "collisions": self.collisions,
+            "goals_abandoned": self.goals_abandoned,
+            "finished_reason": self.finished_reason,
+            "seconds": round(self.seconds, 2),
+            "agent_explored_m2": round(float(maps.explored.sum()) * maps.params.cell**2, 2),
+            "path_length_m": round(float(np.linalg.norm(np.diff(self.trajectory, axis=0), axis=1).sum()), 2) if len(self.trajectory) > 1 else 0.0,
+        }
+
+
+def explorer_params(config: dict) -> tuple[ExplorerParams, KeepParams]:
+    """Typed parameters from the validated ``explore``, ``simulator`` and ``agent`` sections."""
+    e, s = config["explore"], config["simulator"]
+    mapping = MappingParams(cell=e["map_cell"], size_m=e["map_size"], obstacle_band=tuple(e["obstacle_band"]),
+                            pixel_stride=e["pixel_stride"], min_depth=s["sensor"]["min_depth"], max_depth=s["sensor"]["max_depth"])
+    explorer = ExplorerParams(
+        mapping=mapping, agent_radius=config["agent"]["radius"], obstacle_margin=e["obstacle_margin"],
+        turn_angle=s["turn_angle"], hfov=s["sensor"]["hfov"], max_steps=e["max_steps"],
+        min_frontier_cells=e["min_frontier_cells"], goal_reached=e["goal_reached"], waypoint_cells=e["waypoint_cells"],
+        stuck_steps=e["stuck_steps"], blacklist_radius=e["blacklist_radius"], initial_spin=e["initial_spin"],
+    )
+    return explorer, KeepParams(**e["keep"])
+
+
+def _frame(obs: Observation) -> Frame:
+    return Frame(obs.rgb, obs.depth, obs.semantic, obs.camera_pose, obs.step)
+
+
+def explore(sim: Simulator, start: Episode, params: ExplorerParams, keep: KeepParams, writer: ObservationWriter | None,
+            progress: bool = True) -> ExploreResult:
+    """Explore ``sim``'s scene from ``start``'s start pose; append kept frames to ``writer``."""
+    began = time.perf_counter()
+    explorer = FrontierExplorer(params)
+    selector = FrameSelector(keep)
+    obs = sim.reset(start)
+    explorer.reset(start, obs)
+    kept = 0
+    with tqdm(total=params.max_steps, desc="explore", unit="step", disable=not progress, leave=False) as bar:
+        while True:
+            if selector.keep(obs.step, obs.camera_pose):
+                if writer is not None:
+                    writer.append(_frame(obs))
+                kept += 1
+            action = explorer.act(obs)
+            if action == Action.STOP.label:
+                break
+            obs = sim.step(action)
+            bar.update(1)
+    trajectory = np.array(explorer.trajectory)
+    return ExploreResult(obs.step, kept, explorer.collisions, explorer.goals_abandoned, explorer.finished_reason,
+                         time.perf_counter() - began, trajectory, explorer)
+
+
+def open_writer(path, sim_params, attributes: dict, compression_level: int) -> ObservationWriter:
+    sensor = sim_params.sensor
+    return ObservationWriter(path, sensor.width, sensor.height, sensor.hfov, intrinsics(sensor.width, sensor.height, sensor.hfov),
+                             {"depth_min": sensor.min_depth, "depth_max": sensor.max_depth, **attributes}, compression_level)
