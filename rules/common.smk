@@ -34,6 +34,20 @@ def world_targets(split):
     )
 
 
+def explore_targets(split):
+    return expand(
+        ["results/{split}/{scene}/observations.h5", "results/{split}/{scene}/exploration_stats.json"],
+        split=split,
+        scene=scene_names(split),
+    )
+
+
+EVAL_SPLIT = "val"
+
+
 def get_final_targets(wildcards):
-    """The furthest real targets of the pipeline: today the world of every split."""
-    return [t for split in config["world"]["splits"] for t in world_targets(split)]
+    """The furthest real targets of the pipeline: the world of every split, the val exploration."""
+    targets = [t for split in config["world"]["splits"] for t in world_targets(split)]
+    if EVAL_SPLIT in config["world"]["splits"]:
+        targets += explore_targets(EVAL_SPLIT)
+    return targets

@@ -35,34 +35,41 @@ def test_bad_config_names_the_key(patch, key):
     assert f"key '{key}'" in str(error.value)
 
 
-def test_variants_may_not_change_the_world():
-    bad = cfg.merge(cfg.load(), {"variants": {"bigger": {"world": {"scene": {"rooms": [5, 6]}}}}})
+@pytest.mark.parametrize("section", ["world", "seed", "agent", "simulator", "explore"])
+def test_variants_may_not_change_shared_stages(section):
+    bad = cfg.merge(cfg.load(), {"variants": {"bigger": {section: {}}}})
     with pytest.raises(cfg.ConfigError, match="variants.bigger"):
         cfg.validate(bad)
 
 
 def test_variant_overrides_are_validated():
-    bad = cfg.merge(cfg.load(), {"variants": {"wide": {"agent": {"radius": "big"}}}})
-    with pytest.raises(cfg.ConfigError, match="variant 'wide', key 'agent.radius'"):
+    bad = cfg.merge(cfg.load(), {"variants": {"wide": {"navigaton": {"classifier": "random"}}}})
+    with pytest.raises(cfg.ConfigError, match="variant 'wide', key '\\(top level\\)'.*navigaton"):
         cfg.validate(bad)
 
 
-def test_stage_variant_reuses_unchanged_upstream():
+def test_stage_variant_reuses_unchanged_upstream(monkeypatch):
+    # A downstream stage reading its own section, as the later stages will.
+    monkeypatch.setattr(cfg, "STAGE_SECTIONS", {**cfg.STAGE_SECTIONS, "match": ("match",)})
+    monkeypatch.setattr(cfg, "STAGE_ORDER", tuple(cfg.STAGE_SECTIONS))
     base = cfg.load()
-    same = cfg.validate(cfg.merge(base, {"variants": {"same": {"agent": copy.deepcopy(base["agent"])}}}))
-    assert cfg.stage_variant(same, "same", "world") == cfg.BASE_VARIANT
-    changed = cfg.validate(cfg.merge(base, {"variants": {"wide": {"agent": {"radius": 0.25}}}}))
-    assert cfg.stage_variant(changed, "wide", "world") == "wide"
-    assert cfg.variant_config(changed, "wide")["agent"]["radius"] == 0.25
+    base["match"] = {"matcher": "lightglue"}
+    base["variants"] = {"sift": {"match": {"matcher": "sift"}}, "same": {"match": {"matcher": "lightglue"}}}
+    assert cfg.stage_variant(base, "sift", "world") == cfg.BASE_VARIANT  # upstream artifacts reused
+    assert cfg.stage_variant(base, "sift", "explore") == cfg.BASE_VARIANT
+    assert cfg.stage_variant(base, "sift", "match") == "sift"
+    assert cfg.stage_variant(base, "same", "match") == cfg.BASE_VARIANT  # no actual change
+    assert cfg.variant_config(base, "sift")["match"]["matcher"] == "sift"
+    assert "sift" not in cfg.stage_config_json(base, "sift", "explore")
     with pytest.raises(cfg.ConfigError, match="unknown variant"):
-        cfg.variant_config(changed, "nope")
+        cfg.variant_config(base, "nope")
 
 
 def test_stage_config_json_round_trips():
     base = cfg.load()
-    text = cfg.stage_config_json(base, cfg.BASE_VARIANT, "world")
+    text = cfg.stage_config_json(base, cfg.BASE_VARIANT, "explore")
     parsed = cfg.parse_config_json(text)
-    for section in cfg.stage_sections("world"):
+    for section in cfg.stage_sections("explore"):
         assert parsed[section] == base[section]
     with pytest.raises(cfg.ConfigError, match="not valid JSON"):
         cfg.parse_config_json("{nope")

@@ -149,6 +149,7 @@ properties:
     additionalProperties:
       type: object
       description: >-
-        Overrides of the sections above (deep-merged over the base config). The world is shared by
-        all variants, so a variant may not override `world` or `seed`.
-      propertyNames: {not: {enum: [world, seed, variants]}}
+        Overrides of the sections above (deep-merged over the base config). The world, the
+        simulator and the exploration record are shared by all variants, so a variant may not
+        override `world`, `seed`, `agent`, `simulator` or `explore`.
+      propertyNames: {not: {enum: [world, seed, agent, simulator, explore, variants]}}

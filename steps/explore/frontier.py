@@ -112,6 +112,10 @@ class FrontierExplorer:
         window, offset = self._window(agent_cell)
         traversible = ~dilate(maps.obstacles[window], (p.agent_radius + p.obstacle_margin) / maps.params.cell)
         local_agent = (agent_cell[0] - offset[0], agent_cell[1] - offset[1])
+        # The agent stands where it stands: free its own footprint from the planning dilation.
+        around = np.zeros(traversible.shape, np.uint8)
+        cv2.circle(around, (local_agent[1], local_agent[0]), int(round((p.agent_radius + p.obstacle_margin) / maps.params.cell)), 1, -1)
+        traversible |= around.astype(bool) & ~maps.obstacles[window]
         traversible[local_agent] = True
         for _ in range(3):  # choose, and if stuck, abandon and choose again
             goal = self._choose_goal(traversible, local_agent, window, offset)

@@ -50,7 +50,11 @@ def distance_field(traversible: np.ndarray, goal: np.ndarray, cell: float) -> np
     if not goal.any():
         return field
     phi = np.ma.MaskedArray(np.where(goal, -1.0, 1.0), mask=~passable)
-    dist = skfmm.distance(phi, dx=cell)
+    try:
+        dist = skfmm.distance(phi, dx=cell)
+    except ValueError:  # no zero level set: the goal touches no passable cell (or fills them all)
+        field[goal] = 0.0
+        return field
     values = np.asarray(dist.filled(np.inf), np.float64) + cell / 2
     values[goal] = 0.0
     values[np.ma.getmaskarray(dist) & ~goal] = np.inf

@@ -87,7 +87,11 @@ class NavGrid:
             return field
         phi = np.where(seed, -1.0, 1.0)
         masked = np.ma.MaskedArray(phi, mask=~self.navigable)
-        dist = skfmm.distance(masked, dx=self.cell)
+        try:
+            dist = skfmm.distance(masked, dx=self.cell)
+        except ValueError:  # no zero level set: the seeds touch no other navigable cell
+            field[seed] = 0.0
+            return field
         # skfmm measures from the zero level set half a cell outside the seeds: shift to centres.
         values = np.where(seed, 0.0, np.asarray(dist.filled(np.inf)) + self.cell / 2)
         values[~self.navigable] = np.inf

@@ -1,0 +1,168 @@
+"""Frontier exploration, its planner pieces and the observation store."""
+
+from __future__ import annotations
+
+import json
+import math
+
+import h5py
+import numpy as np
+import pytest
+
+from steps.explore.mapping import back_project
+from steps.explore.run import FrameSelector, KeepParams
+from steps.explore.store import Frame, ObservationFileError, ObservationReader, ObservationWriter
+from steps.geometry import intrinsics, pose_matrix, quat_from_yaw
+from steps.planning.fmm import action_towards, distance_field, select_waypoint
+from steps.render.gl import MeshObject, MeshRenderer
+from steps.world.mesh import box
+from steps.world.navgrid import NavGrid
+from tests.conftest import TINY_CONFIG, snakemake
+
+
+# ----------------------------------------------------------------------------- store
+
+def _frames(n: int, h: int = 12, w: int = 10) -> list[Frame]:
+    rng = np.random.default_rng(0)
+    return [Frame(rng.integers(0, 255, (h, w, 3), dtype=np.uint8), rng.uniform(0.5, 5, (h, w)).astype(np.float32),
+                  rng.integers(0, 40, (h, w), dtype=np.int32), pose_matrix(rng.normal(size=3), quat_from_yaw(float(i))), 3 * i)
+            for i in range(n)]
+
+
+def _writer(path, h=12, w=10):
+    return ObservationWriter(path, w, h, 42.0, intrinsics(w, h, 42.0), {"scene": "S", "config": {"a": 1}})
+
+
+def test_store_round_trips(tmp_path):
+    path = tmp_path / "obs.h5"
+    frames = _frames(5)
+    with _writer(path) as writer:
+        for f in frames:
+            writer.append(f)
+    with ObservationReader(path) as reader:
+        assert len(reader) == 5 and reader.width == 10 and reader.height == 12 and reader.hfov == 42.0
+        assert reader.attribute("config") == {"a": 1} and reader.attribute("scene") == "S"
+        np.testing.assert_array_equal(reader.intrinsics, intrinsics(10, 12, 42.0))
+        for a, b in zip(reader, frames):
+            np.testing.assert_array_equal(a.rgb, b.rgb)
+            np.testing.assert_array_equal(a.depth, b.depth)
+            np.testing.assert_array_equal(a.semantic, b.semantic)
+            np.testing.assert_array_equal(a.c2w, b.c2w)
+            assert a.step == b.step
+    with h5py.File(path) as f:
+        assert f["frames/rgb"].compression == "gzip" and f["frames/rgb"].chunks[0] == 1
+
+
+def test_killed_writer_leaves_nothing_trusted(tmp_path):
+    path = tmp_path / "obs.h5"
+    writer = _writer(path)
+    writer.append(_frames(1)[0])
+    writer.file.flush()
+    assert not path.exists()  # frames so far live in obs.h5.tmp
+    with pytest.raises(ObservationFileError, match="does not exist"):
+        ObservationReader(path)
+    with pytest.raises(ObservationFileError, match="incomplete"):
+        ObservationReader(writer.tmp)  # a killed run's temporary file is refused too
+    writer.abort()
+    assert not writer.tmp.exists()
+    with pytest.raises(RuntimeError):
+        with _writer(path) as w:
+            w.append(_frames(1)[0])
+            raise RuntimeError("stage failed")
+    assert not path.exists() and not list(tmp_path.iterdir())
+
+
+def test_truncated_or_corrupt_files_name_the_file(tmp_path):
+    path = tmp_path / "obs.h5"
+    with _writer(path) as writer:
+        for f in _frames(3):
+            writer.append(f)
+    data = path.read_bytes()
+    truncated = tmp_path / "truncated.h5"
+    truncated.write_bytes(data[: len(data) // 2])
+    with pytest.raises(ObservationFileError, match="truncated.h5"):
+        with ObservationReader(truncated) as reader:
+            [reader[i] for i in range(len(reader))]
+    garbage = tmp_path / "garbage.h5"
+    garbage.write_bytes(b"not hdf5 at all")
+    with pytest.raises(ObservationFileError, match="garbage.h5: not a readable HDF5"):
+        ObservationReader(garbage)
+    with h5py.File(path, "a") as f:
+        del f["frames/step"]
+    with pytest.raises(ObservationFileError, match="'frames/step' is missing"):
+        ObservationReader(path)
+
+
+# ----------------------------------------------------------------------------- mapping and planning
+
+def test_back_projection_lands_on_the_geometry():
+    wall = MeshObject(1, [box((20, 20, 0.1), (0, 0, -3.05), 0)], [np.full((8, 8, 3), 120, np.uint8)])
+    renderer = MeshRenderer([wall])
+    c2w = pose_matrix(np.array([0.2, 1.3, 0.1]), quat_from_yaw(0.4))
+    out = renderer.render(c2w, 48, 64, 42.0)
+    points, _ = back_project(out.depth, c2w, 42.0)
+    np.testing.assert_allclose(points[:, 2], -3.0, atol=2e-3)  # the wall's front face
+    renderer.release()
+
+
+def test_fmm_distance_and_waypoints():
+    free = np.ones((60, 60), bool)
+    free[10:50, 30] = False  # a wall with gaps at both ends
+    goal = np.zeros_like(free)
+    goal[30, 50] = True
+    field = distance_field(free, goal, 0.05)
+    assert field[30, 50] == 0 and np.isinf(field[20, 30])
+    # Open space: close to Euclidean; around the wall: longer than the straight line.
+    assert field[30, 45] == pytest.approx(0.25, abs=0.04)
+    straight = 0.05 * 40
+    assert field[30, 10] > straight + 0.2
+    waypoint = select_waypoint(field, free, (30, 10), 5)
+    assert waypoint is not None and field[waypoint] < field[30, 10]
+    # Turning: a target to the left (smaller column = -x) of an agent looking along -z (up the rows).
+    assert action_towards(0.0, (30, 30), (20, 20), 30.0) == "turn_left"
+    assert action_towards(0.0, (30, 30), (20, 40), 30.0) == "turn_right"
+    assert action_towards(0.0, (30, 30), (20, 30), 30.0) == "move_forward"
+    assert action_towards(math.pi / 2, (30, 30), (30, 20), 30.0) == "move_forward"
+
+
+def test_frame_selection_modes():
+    poses = [pose_matrix(np.array([0.1 * i, 0, 0]), quat_from_yaw(0.0)) for i in range(10)]
+    every = FrameSelector(KeepParams(mode="every"))
+    assert all(every.keep(i, p) for i, p in enumerate(poses))
+    k3 = FrameSelector(KeepParams(mode="every_k", every_k=3))
+    assert [i for i, p in enumerate(poses) if k3.keep(i, p)] == [0, 3, 6, 9]
+    moved = FrameSelector(KeepParams(mode="pose_change", min_translation=0.25, min_rotation=50))
+    assert [i for i, p in enumerate(poses) if moved.keep(i, p)] == [0, 3, 6, 9]
+    turned = FrameSelector(KeepParams(mode="pose_change", min_translation=1.0, min_rotation=50))
+    spins = [pose_matrix(np.zeros(3), quat_from_yaw(math.radians(30 * i))) for i in range(6)]
+    assert [i for i, p in enumerate(spins) if turned.keep(i, p)] == [0, 2, 4]
+    with pytest.raises(ValueError, match="explore.keep.mode"):
+        KeepParams(mode="sometimes")
+
+
+# ----------------------------------------------------------------------------- the stage
+
+@pytest.fixture(scope="module")
+def tiny_exploration(tiny_world):
+    target = f"results/{tiny_world.split}/{tiny_world.scene}"
+    snakemake(tiny_world.root, f"{target}/observations.h5", "--cores", "2", "--configfile", str(TINY_CONFIG))
+    return tiny_world.root / target
+
+
+def test_exploration_covers_the_tiny_world(tiny_exploration, tiny_world):
+    stats = json.loads((tiny_exploration / "exploration_stats.json").read_text())
+    assert stats["finished_reason"] == "no reachable frontier"
+    assert stats["coverage_navigable"] >= 0.90
+    assert stats["collisions"] <= 10
+    assert 0 < stats["frames_kept"] <= stats["steps"] + 1
+    with ObservationReader(tiny_exploration / "observations.h5") as reader:
+        assert len(reader) == stats["frames_kept"]
+        assert reader.attribute("scene") == tiny_world.scene
+        frame = reader[len(reader) // 2]
+        assert frame.rgb.shape == (640, 480, 3) and frame.depth.dtype == np.float32
+        assert 0.5 <= frame.depth.min() and frame.depth.max() <= 5.0
+        grid = NavGrid.load(tiny_world.scene_paths.navgrid)
+        for c2w in reader.c2w:  # every kept pose is a valid agent pose, camera 1.31 m up
+            assert grid.is_navigable(c2w[:3, 3]) and c2w[1, 3] == pytest.approx(grid.floor_height + 1.31)
+    assert (tiny_exploration / "exploration_map.png").stat().st_size > 10_000
+    assert list((tiny_world.root / "benchmarks/explore").rglob("*.tsv"))
