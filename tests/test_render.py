@@ -103,3 +103,15 @@ def test_renders_are_deterministic(renderer):
     a = renderer.render(c2w, 64, 64, 80.0)
     b = renderer.render(c2w, 64, 64, 80.0)
     assert (a.rgb == b.rgb).all() and (a.depth == b.depth).all()
+
+
+def test_two_renderers_in_one_process_do_not_interfere():
+    first = MeshRenderer(_scene())
+    c2w = pose_matrix(np.array([0.0, 1.0, 1.0]), quat_from_yaw(0.1))
+    before = first.render(c2w, 32, 24, 80.0)
+    second = MeshRenderer([MeshObject(9, [box((1, 1, 1), (0, 1, -2), 0)], [_plain(10)])])
+    second.render(c2w, 32, 24, 80.0)
+    after = first.render(c2w, 32, 24, 80.0)
+    assert (before.object_id == after.object_id).all() and np.array_equal(before.depth, after.depth)
+    second.release()
+    first.release()

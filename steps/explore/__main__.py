@@ -20,6 +20,7 @@ from ..cli import add_config_arguments, resolve_config, setup_logging
 from ..datasets.iin import DatasetFormatError, read_scene_episodes
 from ..sim.factory import open_simulator
 from ..sim.params import simulator_params
+from ..world.files import load_mesh_objects
 from ..world.navgrid import NavGrid
 from .coverage import coverage
 from .figures import exploration_map
@@ -62,7 +63,8 @@ def main(argv: list[str] | None = None) -> int:
             poses = reader.c2w
         if sim_params.backend == "builtin":
             grid = NavGrid.load(sim.scene.navgrid)
-            stats["coverage_navigable"] = round(coverage(grid, poses, sim_params.sensor.hfov, sim_params.sensor.max_depth), 4)
+            primitives = [p for o in load_mesh_objects(sim.scene.glb) for p in o.primitives]
+            stats["coverage_navigable"] = round(coverage(grid, primitives, poses, sim_params.sensor.hfov, sim_params.sensor.max_depth), 4)
             stats["navigable_m2"] = round(grid.navigable_area, 2)
         sim.close()
         tmp = args.stats.with_name(args.stats.name + ".tmp")

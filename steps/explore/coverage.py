@@ -2,7 +2,9 @@
 
 A navigable cell of the simulator's navigation grid counts as *seen* when it lies inside the
 horizontal field of view of some kept frame, within the sensor's maximum depth, with a clear line
-of sight over the ground-truth obstacle footprint (walls and furniture up to the agent's height).
+of sight at the camera's height: the occluders are the scene's true geometry cut by the horizontal
+plane through the camera (walls, doors' frames, tall furniture; low furniture does not hide what
+is behind it from a camera above it).
 """
 
 from __future__ import annotations
@@ -11,13 +13,28 @@ import math
 
 import numpy as np
 
-from ..world.navgrid import NavGrid
+from ..world.mesh import Primitive
+from ..world.navgrid import NavGrid, _fill_triangles
 
 
-def seen_cells(grid: NavGrid, c2w: np.ndarray, hfov_deg: float, max_depth: float, rays_per_degree: float = 2.0) -> np.ndarray:
-    """bool [R, C]: cells within the frustums of the cameras ``c2w`` [N, 4, 4], occluded by obstacles."""
+def occluders_at_height(grid: NavGrid, primitives: list[Primitive], height: float) -> np.ndarray:
+    """bool [R, C]: cells holding geometry that crosses the horizontal plane ``y = height``."""
+    mask = np.zeros(grid.shape, np.uint8)
+    tris = []
+    for p in primitives:
+        t = p.positions[p.indices.astype(np.int64)]  # [F, 3, 3]
+        t = t[(t[..., 1].min(axis=1) <= height) & (t[..., 1].max(axis=1) >= height)]
+        if len(t):
+            tris.append(np.stack([(t[..., 0] - grid.origin_x) / grid.cell, (t[..., 2] - grid.origin_z) / grid.cell], axis=-1))
+    if tris:
+        _fill_triangles(mask, np.concatenate(tris))
+    return mask.astype(bool)
+
+
+def seen_cells(grid: NavGrid, c2w: np.ndarray, hfov_deg: float, max_depth: float, blocked: np.ndarray,
+               rays_per_degree: float = 2.0) -> np.ndarray:
+    """bool [R, C]: cells within the frustums of the cameras ``c2w`` [N, 4, 4], occluded by ``blocked``."""
     seen = np.zeros(grid.shape, bool)
-    blocked = grid.obstacles if grid.obstacles is not None else ~grid.navigable
     n_rays = max(2, int(math.ceil(hfov_deg * rays_per_degree)))
     n_samples = int(math.ceil(max_depth / (0.5 * grid.cell))) + 1
     distances = np.linspace(0.0, max_depth, n_samples)  # [S]
@@ -41,7 +58,8 @@ def seen_cells(grid: NavGrid, c2w: np.ndarray, hfov_deg: float, max_depth: float
     return seen
 
 
-def coverage(grid: NavGrid, c2w: np.ndarray, hfov_deg: float, max_depth: float) -> float:
-    """Fraction of the navigable area seen by the frames ``c2w`` [N, 4, 4]."""
-    seen = seen_cells(grid, c2w, hfov_deg, max_depth)
+def coverage(grid: NavGrid, primitives: list[Primitive], c2w: np.ndarray, hfov_deg: float, max_depth: float) -> float:
+    """Fraction of the navigable area seen by the frames ``c2w`` [N, 4, 4] of a scene's ``primitives``."""
+    camera_height = float(np.median(np.asarray(c2w)[:, 1, 3])) if len(c2w) else grid.floor_height
+    seen = seen_cells(grid, c2w, hfov_deg, max_depth, occluders_at_height(grid, primitives, camera_height))
     return float((seen & grid.navigable).sum() / max(1, grid.navigable.sum()))

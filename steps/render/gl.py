@@ -161,6 +161,10 @@ class MeshRenderer:
         only_objects: set[int] | None = None,
     ) -> RenderResult:
         """Render a habitat camera-to-world pose [4, 4]; ``only_objects`` draws just those ids."""
+        with self.ctx:  # several renderers may live in one process: make ours current
+            return self._render(c2w, width, height, hfov_deg, only_objects)
+
+    def _render(self, c2w, width, height, hfov_deg, only_objects) -> RenderResult:
         import moderngl
 
         fbo = self._framebuffer(width, height)
