@@ -65,7 +65,7 @@ def compare_backends(scene, cam, settings=RasterSettings(), tol=1e-5):
         assert grads[k] is not None, k
         assert_rel_close(grads[k], ref_grads[k], tol, "grad " + k)
     assert torch.equal(out.stats.n_pixels, ref_out.stats.n_pixels)
-    assert_rel_close(out.stats.max_weight, ref_out.stats.max_weight, tol, "max_weight")
+    assert_rel_close(out.stats.weight_sum, ref_out.stats.weight_sum, tol, "weight_sum")
     torch.testing.assert_close(out.stats.radii2d, ref_out.stats.radii2d)
     return out
 

@@ -58,11 +58,11 @@ def _random_splats(n, width, height, seed, n_feat=5):
 def test_reference_matches_naive_loop(seed):
     st = RasterSettings()
     splats = _random_splats(40, 13, 11, seed)
-    image, trans, n_pix, w_max = composite_reference(splats, 13, 11, st, band_rows=4)
+    image, trans, n_pix, w_sum = composite_reference(splats, 13, 11, st, band_rows=4)
     ref_image, ref_trans = naive_composite(splats, 13, 11, st)
     torch.testing.assert_close(image, ref_image, rtol=1e-10, atol=1e-12)
     torch.testing.assert_close(trans, ref_trans, rtol=1e-10, atol=1e-12)
-    assert n_pix.dtype == torch.int32 and (n_pix >= 0).all() and (w_max <= st.alpha_max).all()
+    assert n_pix.dtype == torch.int32 and (n_pix >= 0).all() and (w_sum >= 0).all()
 
 
 def test_reference_opaque_stack_stops_early():

@@ -86,13 +86,13 @@ def rasterize(
     for b in range(camera.batch_size):
         cam = camera.view(b)
         splats = project(means, log_radii, logit_opacities, colours, semantic_logits, cam, settings)
-        image, trans, n_pixels, max_weight, used = _composite(splats, cam.width, cam.height,
+        image, trans, n_pixels, weight_sum, used = _composite(splats, cam.width, cam.height,
                                                               settings, name)
         stats = None
         if settings.with_stats:
             radii2d = torch.where(n_pixels > 0, splats.radii2d.detach(),
                                   torch.zeros_like(splats.radii2d))
-            stats = GaussianStats(radii2d, n_pixels.to(image.device), max_weight.to(image.device))
+            stats = GaussianStats(radii2d, n_pixels.to(image.device), weight_sum.to(image.device))
         outs.append(RenderOutput(
             colour=image[..., COLOUR_SLICE],
             depth=image[..., DEPTH_CHANNEL],
@@ -111,7 +111,7 @@ def rasterize(
         stats=None if not settings.with_stats else GaussianStats(
             torch.stack([o.stats.radii2d for o in outs]),
             torch.stack([o.stats.n_pixels for o in outs]),
-            torch.stack([o.stats.max_weight for o in outs])),
+            torch.stack([o.stats.weight_sum for o in outs])),
         backend=outs[0].backend,
     )
 

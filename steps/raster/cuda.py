@@ -10,7 +10,7 @@ tile radius = the cutoff reach. Its kernel differs from ours in two fixed consta
 clamped to 0.999 rather than ``alpha_max`` (only pixels where o G > 0.99 differ) and there is no
 per-pixel cutoff at ``cutoff_sigma`` (splats add alpha <= o exp(-cutoff^2 / 2) just outside it
 when o exp(-cutoff^2 / 2) >= alpha_min, i.e. o >= 0.35 with the defaults). Its statistics
-(n_pixels, max_weight) come from a no-grad pass of the reference when asked for.
+(n_pixels, weight_sum) come from a no-grad pass of the reference when asked for.
 """
 
 from __future__ import annotations
@@ -46,7 +46,7 @@ def gsplat_usable() -> bool:
 
 def composite_cuda(splats: Splats, width: int, height: int, settings: RasterSettings
                    ) -> tuple[Tensor, Tensor, Tensor | None, Tensor | None, str]:
-    """Composite on CUDA; returns (features, transmittance, n_pixels, max_weight, impl name)."""
+    """Composite on CUDA; returns (features, transmittance, n_pixels, weight_sum, impl name)."""
     impl = settings.cuda_impl
     if impl == "auto":
         impl = "gsplat" if gsplat_usable() else "reference"
@@ -55,11 +55,11 @@ def composite_cuda(splats: Splats, width: int, height: int, settings: RasterSett
     if impl != "gsplat":
         raise ValueError(f"unknown cuda_impl {settings.cuda_impl!r}")
     image, trans = _composite_gsplat(splats, width, height, settings)
-    n_pixels = max_weight = None
+    n_pixels = weight_sum = None
     if settings.with_stats:
         with torch.no_grad():
-            _, _, n_pixels, max_weight = composite_reference(splats, width, height, settings)
-    return image, trans, n_pixels, max_weight, "cuda-gsplat"
+            _, _, n_pixels, weight_sum = composite_reference(splats, width, height, settings)
+    return image, trans, n_pixels, weight_sum, "cuda-gsplat"
 
 
 def _composite_gsplat(splats: Splats, width: int, height: int, settings: RasterSettings

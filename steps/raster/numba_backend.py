@@ -61,11 +61,10 @@ def _plan(splats: Splats, width: int, height: int, settings: RasterSettings) -> 
         order = vis[np.argsort(depths[vis], kind="stable")]
     n_tiles_x = -(-width // nk.TILE_W)
     n_tiles_y = -(-height // nk.TILE_H)
-    boxes_s = np.ascontiguousarray(boxes[order])
+    params_s, boxes_s, feats_s = nk.gather_sorted(order, params, boxes, feats)
     tile_start, entry_splat, splat_start, splat_entries = nk.bin_tiles(boxes_s, n_tiles_x, n_tiles_y)
     tile_order = nk.interleaved_tiles(n_tiles_x * n_tiles_y, max(numba.get_num_threads(), 1))
-    return _Plan(order, np.ascontiguousarray(params[order]), boxes_s,
-                 np.ascontiguousarray(feats[order]), tile_start, entry_splat, splat_start,
+    return _Plan(order, params_s, boxes_s, feats_s, tile_start, entry_splat, splat_start,
                  splat_entries, tile_order, n_tiles_x,
                  np.empty((height, width), feats.dtype), np.empty((height, width), np.int32))
 
@@ -87,32 +86,33 @@ class _NumbaComposite(torch.autograd.Function):
         out_feat = np.zeros((height, width, n_feat), plan.feats.dtype)
         n_entries = plan.entry_splat.shape[0]
         entry_hits = np.zeros(n_entries, np.int32)
-        entry_wmax = np.zeros(n_entries, plan.feats.dtype)
+        entry_wsum = np.zeros(n_entries, plan.feats.dtype)
         nk.forward_tiles(plan.params, plan.boxes, plan.feats, plan.tile_start, plan.entry_splat,
                          plan.tile_order, width, height, plan.n_tiles_x, dt(settings.alpha_max),
                          dt(settings.alpha_min), dt(settings.transmittance_min), out_feat,
-                         plan.out_trans, plan.out_last, entry_hits, entry_wmax)
+                         plan.out_trans, plan.out_last, entry_hits, entry_wsum)
         m = plan.order.shape[0]
         hits_s = np.zeros(m, np.int32)
-        wmax_s = np.zeros(m, plan.feats.dtype)
-        nk.reduce_stats(entry_hits, entry_wmax, plan.splat_start, plan.splat_entries, hits_s,
-                        wmax_s)
+        wsum_s = np.zeros(m, plan.feats.dtype)
+        nk.reduce_stats(entry_hits, entry_wsum, plan.splat_start, plan.splat_entries, hits_s,
+                        wsum_s)
         hits = np.zeros(n, np.int32)
-        wmax = np.zeros(n, plan.feats.dtype)
+        wsum = np.zeros(n, plan.feats.dtype)
         hits[plan.order] = hits_s
-        wmax[plan.order] = wmax_s
+        wsum[plan.order] = wsum_s
         ctx.plan = plan
+        ctx.entry_hits = entry_hits
         ctx.settings = settings
         ctx.shape = (n, n_feat, width, height)
         ctx.device = features.device
         hits_t = torch.from_numpy(hits)
-        wmax_t = torch.from_numpy(wmax)
-        ctx.mark_non_differentiable(hits_t, wmax_t)
+        wsum_t = torch.from_numpy(wsum)
+        ctx.mark_non_differentiable(hits_t, wsum_t)
         return (torch.from_numpy(out_feat), torch.from_numpy(plan.out_trans.copy()), hits_t,
-                wmax_t)
+                wsum_t)
 
     @staticmethod
-    def backward(ctx, grad_feat, grad_trans, _grad_hits, _grad_wmax):
+    def backward(ctx, grad_feat, grad_trans, _grad_hits, _grad_wsum):
         plan: _Plan = ctx.plan
         settings: RasterSettings = ctx.settings
         n, n_feat, width, height = ctx.shape
@@ -130,8 +130,8 @@ class _NumbaComposite(torch.autograd.Function):
         entry_grads = np.zeros((n_entries, nk.N_GEOM_GRADS + n_feat), np_dtype)
         nk.backward_tiles(plan.params, plan.boxes, plan.feats, plan.tile_start, plan.entry_splat,
                           plan.tile_order, width, height, plan.n_tiles_x, dt(settings.alpha_max),
-                          dt(settings.alpha_min), plan.out_trans, plan.out_last, gf, gt,
-                          entry_grads)
+                          dt(settings.alpha_min), plan.out_trans, plan.out_last, ctx.entry_hits,
+                          gf, gt, entry_grads)
         m = plan.order.shape[0]
         sorted_grads = np.empty((m, nk.N_GEOM_GRADS + n_feat), np_dtype)
         nk.sum_entries(entry_grads, plan.splat_start, plan.splat_entries, sorted_grads)

@@ -5,7 +5,8 @@ order. The image is cut into TILE_W x TILE_H tiles; every (tile, splat) pair who
 touches the tile is an *entry*; entries are grouped by tile and, inside a tile, in depth order.
 A tile is composited by one thread, splat after splat, over the tile rows the splat's box covers.
 Per-pixel state lives in flat per-tile arrays indexed q = row * TILE_W + column, so that the rows of
-one splat form one contiguous range of q that LLVM vectorises (8 lanes with AVX2).
+one splat form one contiguous run of q that LLVM vectorises (runs are padded to an even number of
+rows: 16 lanes, one iteration of the 2 x 8-lane AVX2 loop body, never a scalar remainder).
 
 Gradients are written once per entry (no two threads ever write the same place) and summed per
 splat afterwards in a fixed order: results are deterministic and do not depend on the number of
@@ -14,13 +15,16 @@ threads. Memory is O(entries + pixels): nothing is ever allocated per (splat, pi
 Backward, per tile, walks the entries back to front (3DGS style): the transmittance in front of a
 splat is recovered as T_i = T_{i+1} / (1 - alpha_i) (alpha <= alpha_max keeps this exact enough),
 and the colour of everything behind it as the running blend acc = alpha_i f_i + (1 - alpha_i) acc.
+Entries that drew nothing in the forward pass are skipped.
 
 Vectorisation notes (checked with ``inspect_asm``): loops index arrays with unsigned integers (a
 signed index costs a wrap-around select that stops the vectoriser), ``error_model="numpy"`` removes
-the division-by-zero exit, and the reassociation flag lets sum reductions vectorise. The
-exponential is a polynomial (pip's Numba has no vector ``exp``) accurate to 2.5e-7 on the only
-range that matters, [-cutoff_sigma^2 / 2, 0], evaluated in a function compiled without
-reassociation so that its rounding steps survive.
+the division-by-zero exit, the reassociation flag lets sum reductions vectorise (a float max or an
+integer sum, which Numba widens to int64, would not), and every float scalar keeps the array dtype
+(an int - float32 expression is float64 in Numba and halves the vector width). pip's Numba has no
+vector ``exp``: float32 kernels use a polynomial, float64 kernels (for checking) ``math.exp``.
+The colour and depth channels are fused into the splat loops; semantic channels get their own
+loops.
 """
 
 from __future__ import annotations
@@ -31,41 +35,36 @@ import numpy as np
 from numba import njit, prange, types
 from numba.extending import overload
 
-TILE_W = 16  # pixels; one row of a tile is two AVX2 vectors of float32
-TILE_H = 16  # pixels
+TILE_W = 8  # pixels: one tile row is one AVX2 vector of float32
+TILE_H = 32  # pixels
 TILE_PIXELS = TILE_W * TILE_H
 N_PARAMS = 6  # columns of the per-splat parameter table, see PARAM_* below
 PARAM_U, PARAM_V, PARAM_S, PARAM_CUT2, PARAM_OPACITY, PARAM_RADIUS = range(N_PARAMS)
 N_GEOM_GRADS = 4  # d/du, d/dv, d/dr2d, d/dopacity; feature gradients follow
+N_BASE = 4  # feature channels fused into the splat loops (colour, depth); always present
 
-_EXACT = {"contract", "nsz"}
 _REASSOC = {"contract", "nsz", "reassoc"}
 _OPTS = dict(cache=True, error_model="numpy", nogil=True)
+_EXP_SCALE = math.exp(-2.5)
 
 
-@njit(fastmath=_EXACT, **_OPTS)
+@njit(fastmath=_REASSOC, **_OPTS)
 def fexp(x):  # pragma: no cover - compiled
-    """exp(x) for x in [-5, 0] (clamped below), relative error < 2.5e-7; vectorisable."""
-    x = max(x, np.float32(-5.0))
-    n = np.floor(x * np.float32(1.4426950408889634) + np.float32(0.5))
-    r = x - n * np.float32(0.693145751953125) - n * np.float32(1.428606765330187e-06)
-    p = np.float32(1.0 / 720.0)
-    p = p * r + np.float32(1.0 / 120.0)
-    p = p * r + np.float32(1.0 / 24.0)
-    p = p * r + np.float32(1.0 / 6.0)
-    p = p * r + np.float32(0.5)
-    p = p * r + np.float32(1.0)
-    p = p * r + np.float32(1.0)
-    # 2^n for n in {-7, ..., 0}, built from the bits of -n with selects.
-    m = -n
-    c = m >= np.float32(4.0)
-    scale = np.float32(0.0625) if c else np.float32(1.0)
-    m = m - np.float32(4.0) if c else m
-    c = m >= np.float32(2.0)
-    scale = scale * np.float32(0.25) if c else scale
-    m = m - np.float32(2.0) if c else m
-    scale = scale * np.float32(0.5) if m >= np.float32(1.0) else scale
-    return p * scale
+    """exp(x) for x in [-5, 0] (clamped below) as p(x / 8)^8, p the degree-7 Taylor polynomial of
+    exp around -5/16 (scaled by e^(5/16)); relative error < 1e-6, 13 vector operations."""
+    t = max(x, np.float32(-5.0)) * np.float32(0.125) + np.float32(0.3125)
+    p = np.float32(1.0 / 5040.0)
+    p = p * t + np.float32(1.0 / 720.0)
+    p = p * t + np.float32(1.0 / 120.0)
+    p = p * t + np.float32(1.0 / 24.0)
+    p = p * t + np.float32(1.0 / 6.0)
+    p = p * t + np.float32(0.5)
+    p = p * t + np.float32(1.0)
+    p = p * t + np.float32(1.0)
+    p = p * p
+    p = p * p
+    p = p * p
+    return p * np.float32(_EXP_SCALE)
 
 
 def gauss_exp(x):  # pragma: no cover - replaced by the overload below inside compiled code
@@ -206,113 +205,229 @@ def interleaved_tiles(n_tiles, n_threads):  # pragma: no cover - compiled
     return order
 
 
+@njit(parallel=True, **_OPTS)
+def gather_sorted(order, params, boxes, feats):  # pragma: no cover - compiled
+    """Rows ``order`` of the parameter table, boxes and features (front-to-back copies)."""
+    m = order.shape[0]
+    p_out = np.empty((m, params.shape[1]), params.dtype)
+    b_out = np.empty((m, 4), boxes.dtype)
+    f_out = np.empty((m, feats.shape[1]), feats.dtype)
+    for j in prange(m):
+        i = order[j]
+        for c in range(params.shape[1]):
+            p_out[j, c] = params[i, c]
+        for c in range(4):
+            b_out[j, c] = boxes[i, c]
+        for c in range(feats.shape[1]):
+            f_out[j, c] = feats[i, c]
+    return p_out, b_out, f_out
+
+
 # ----------------------------------------------------------------------------------------------
-# Per-splat inner loops over one contiguous run of tile pixels [q0, q0 + nq)
+# Per-splat loops over one contiguous run of tile pixels [q0, q0 + nq)
+#
+# A tile's per-pixel state is one flat array of slots of TILE_PIXELS values each (the slot numbers
+# below), so that every access is st[slot * TILE_PIXELS + q]: LLVM then proves the accesses of one
+# loop independent (constant distances of at least a vector) and needs no runtime alias checks.
 # ----------------------------------------------------------------------------------------------
+
+S_TRANS, S_LAST, S_XQ, S_YQ, S_WEIGHT = 0, 1, 2, 3, 4  # forward and backward
+S_ACC = 5  # 4 slots: blended colour and depth (forward: in front, backward: behind)
+N_FWD_SLOTS = S_ACC + N_BASE
+S_GRAD_TT = S_ACC + N_BASE  # backward: dL/dT_final * T_final
+S_GRAD = S_GRAD_TT + 1  # 4 slots: dL/d(colour, depth) of the pixel
+S_A, S_T, S_INV, S_G, S_D = range(S_GRAD + N_BASE, S_GRAD + N_BASE + 5)  # semantic case buffers
+N_BWD_SLOTS = S_D + 1
+
+
+@njit(fastmath=_REASSOC, inline="always", **_OPTS)
+def _at(slot, q):  # pragma: no cover - compiled
+    return np.uint64(slot * TILE_PIXELS) + q
+
+
+@njit(fastmath=_REASSOC, inline="always", **_OPTS)
+def _alpha(dx, dy, s, cut2, o, alpha_max, alpha_min):  # pragma: no cover - compiled
+    """(|d|^2, G, o G, alpha, drawable): the one alpha computation of forward and backward."""
+    d2 = dx * dx + dy * dy
+    g = gauss_exp(-d2 * s)
+    a_raw = o * g
+    a = min(a_raw, alpha_max)
+    return d2, g, a_raw, a, (d2 <= cut2) & (a >= alpha_min)
 
 
 @njit(fastmath=_REASSOC, **_OPTS)
-def _forward_splat(trans, last, weight, xq, yq, q0, nq, u, v, s, cut2, o, alpha_max, alpha_min,
-                   t_min, k):  # pragma: no cover - compiled
-    """Blend one splat into the tile state; returns (pixels it reached, its largest weight).
+def _forward_splat(st, q0, nq, u, v, s, cut2, o, alpha_max, alpha_min, t_min, k, f0, f1, f2,
+                   f3):  # pragma: no cover - compiled
+    """Blend one splat into the tile state (colour and depth included); returns (pixels it
+    reached, its summed weight) and leaves its weights in the S_WEIGHT slot.
 
-    ``trans`` holds T of live pixels and -T of finished ones (the sign is the stop flag)."""
-    zero = trans.dtype.type(0.0)
-    one = trans.dtype.type(1.0)
+    S_TRANS holds T of live pixels and -T of finished ones (the sign is the stop flag), S_LAST
+    the index of the last splat drawn (as a float)."""
+    zero = st.dtype.type(0.0)
+    one = st.dtype.type(1.0)
     n_hit = zero  # a float count: an integer sum would widen to int64 and halve the vector width
-    w_max = zero
+    w_sum = zero
     b = np.uint64(q0)
     for j in range(nq):
         q = b + np.uint64(j)
-        dx = xq[q] - u
-        dy = yq[q] - v
-        d2 = dx * dx + dy * dy
-        a = min(o * gauss_exp(-d2 * s), alpha_max)
-        t = trans[q]
-        lq = last[q]
-        ok = (d2 <= cut2) & (a >= alpha_min) & (t > zero)
+        d2, g, a_raw, a, drawable = _alpha(st[_at(S_XQ, q)] - u, st[_at(S_YQ, q)] - v, s, cut2,
+                                           o, alpha_max, alpha_min)
+        t = st[_at(S_TRANS, q)]
+        lq = st[_at(S_LAST, q)]
+        ok = drawable & (t > zero)
         t_next = t * (one - a)
         inc = ok & (t_next >= t_min)
         stop = ok & (t_next < t_min)
         w = a * t if inc else zero
-        weight[q] = w
-        trans[q] = t_next if inc else (-t if stop else t)
-        last[q] = k if inc else lq
+        st[_at(S_WEIGHT, q)] = w
+        st[_at(S_TRANS, q)] = t_next if inc else (-t if stop else t)
+        st[_at(S_LAST, q)] = k if inc else lq
+        st[_at(S_ACC, q)] += w * f0
+        st[_at(S_ACC + 1, q)] += w * f1
+        st[_at(S_ACC + 2, q)] += w * f2
+        st[_at(S_ACC + 3, q)] += w * f3
         n_hit += one if inc else zero
-        w_max = max(w_max, w)
-    return n_hit, w_max
+        w_sum += w
+    return n_hit, w_sum
+
+
+@njit(**_OPTS)
+def _live_rows(st, row_live):  # pragma: no cover - compiled
+    """row_live[r] = whether tile row r still has an unfinished pixel; returns the live row count."""
+    n = 0
+    for r in range(TILE_H):
+        live = False
+        for c in range(TILE_W):
+            live |= st[S_TRANS * TILE_PIXELS + r * TILE_W + c] > 0.0
+        row_live[r] = live
+        n += live
+    return n
 
 
 @njit(fastmath=_REASSOC, **_OPTS)
-def _all_finished(trans):  # pragma: no cover - compiled
-    live = trans.dtype.type(0.0)
-    for q in range(TILE_PIXELS):
-        live += trans[q] > 0.0
-    return live == 0.0
-
-
-@njit(fastmath=_REASSOC, **_OPTS)
-def _accumulate(acc, weight, q0, nq, feats, i):  # pragma: no cover - compiled
-    """acc[f] += weight * feats[i, f] over the run, for every feature channel f."""
+def _accumulate(sem, st, q0, nq, feats, i):  # pragma: no cover - compiled
+    """sem[f] += weight * feats[i, N_BASE + f] over the run, for the semantic channels."""
     b = np.uint64(q0)
-    for f in range(feats.shape[1]):
-        fv = feats[i, f]
+    for f in range(feats.shape[1] - N_BASE):
+        fv = feats[i, N_BASE + f]
         base = np.uint64(f * TILE_PIXELS) + b
         for j in range(nq):
-            acc[base + np.uint64(j)] += weight[b + np.uint64(j)] * fv
+            sem[base + np.uint64(j)] += st[_at(S_WEIGHT, b + np.uint64(j))] * fv
 
 
 @njit(fastmath=_REASSOC, **_OPTS)
-def _backward_alpha(trans, last, a_buf, t_buf, g_buf, d_buf, xq, yq, q0, nq, u, v, s, cut2, o,
-                    alpha_max, alpha_min, k):  # pragma: no cover - compiled
-    """Undo one splat (back to front): alpha, T in front of it, dalpha/dG mask; clears d_buf."""
-    zero = trans.dtype.type(0.0)
-    one = trans.dtype.type(1.0)
+def _backward_splat(st, q0, nq, u, v, s, cut2, o, alpha_max, alpha_min, k, f0, f1, f2, f3,
+                    keep):  # pragma: no cover - compiled
+    """Undo one splat, back to front, over the run and return its gradient sums
+    (sum Q dx, sum Q dy, sum Q d2, sum ga G, dL/df0..3) with ga = dL/dalpha, Q = ga o G.
+
+    With ``keep`` (semantic channels follow) the geometry sums are left to
+    :func:`_backward_geometry` and alpha, T, 1 / (1 - alpha), G and the partial dL/dalpha go to
+    the buffer slots."""
+    zero = st.dtype.type(0.0)
+    one = st.dtype.type(1.0)
+    sx = zero
+    sy = zero
+    sd = zero
+    so = zero
+    s0 = zero
+    s1 = zero
+    s2 = zero
+    s3 = zero
     b = np.uint64(q0)
-    for j in range(nq):
-        q = b + np.uint64(j)
-        dx = xq[q] - u
-        dy = yq[q] - v
-        d2 = dx * dx + dy * dy
-        g = gauss_exp(-d2 * s)
-        a_raw = o * g
-        a = min(a_raw, alpha_max)
-        ok = (d2 <= cut2) & (a >= alpha_min) & (k <= last[q])
-        a = a if ok else zero
-        t = trans[q] / (one - a)
-        trans[q] = t
-        a_buf[q] = a
-        t_buf[q] = t
-        g_buf[q] = g if (ok & (a_raw <= alpha_max)) else zero
-        d_buf[q] = zero
+    if keep:
+        for j in range(nq):
+            q = b + np.uint64(j)
+            d2, g, a_raw, a, drawable = _alpha(st[_at(S_XQ, q)] - u, st[_at(S_YQ, q)] - v, s,
+                                               cut2, o, alpha_max, alpha_min)
+            ok = drawable & (k <= st[_at(S_LAST, q)])
+            a = a if ok else zero
+            inv = one / (one - a)
+            t = st[_at(S_TRANS, q)] * inv
+            st[_at(S_TRANS, q)] = t
+            w = a * t
+            g0 = st[_at(S_GRAD, q)]
+            g1 = st[_at(S_GRAD + 1, q)]
+            g2 = st[_at(S_GRAD + 2, q)]
+            g3 = st[_at(S_GRAD + 3, q)]
+            b0 = st[_at(S_ACC, q)]
+            b1 = st[_at(S_ACC + 1, q)]
+            b2 = st[_at(S_ACC + 2, q)]
+            b3 = st[_at(S_ACC + 3, q)]
+            st[_at(S_ACC, q)] = b0 + a * (f0 - b0)
+            st[_at(S_ACC + 1, q)] = b1 + a * (f1 - b1)
+            st[_at(S_ACC + 2, q)] = b2 + a * (f2 - b2)
+            st[_at(S_ACC + 3, q)] = b3 + a * (f3 - b3)
+            s0 += w * g0
+            s1 += w * g1
+            s2 += w * g2
+            s3 += w * g3
+            st[_at(S_A, q)] = a
+            st[_at(S_T, q)] = t
+            st[_at(S_INV, q)] = inv
+            st[_at(S_G, q)] = g if (ok & (a_raw <= alpha_max)) else zero
+            st[_at(S_D, q)] = (f0 - b0) * g0 + (f1 - b1) * g1 + (f2 - b2) * g2 + (f3 - b3) * g3
+    else:
+        for j in range(nq):
+            q = b + np.uint64(j)
+            dx = st[_at(S_XQ, q)] - u
+            dy = st[_at(S_YQ, q)] - v
+            d2, g, a_raw, a, drawable = _alpha(dx, dy, s, cut2, o, alpha_max, alpha_min)
+            ok = drawable & (k <= st[_at(S_LAST, q)])
+            a = a if ok else zero
+            inv = one / (one - a)
+            t = st[_at(S_TRANS, q)] * inv
+            st[_at(S_TRANS, q)] = t
+            w = a * t
+            g0 = st[_at(S_GRAD, q)]
+            g1 = st[_at(S_GRAD + 1, q)]
+            g2 = st[_at(S_GRAD + 2, q)]
+            g3 = st[_at(S_GRAD + 3, q)]
+            b0 = st[_at(S_ACC, q)]
+            b1 = st[_at(S_ACC + 1, q)]
+            b2 = st[_at(S_ACC + 2, q)]
+            b3 = st[_at(S_ACC + 3, q)]
+            st[_at(S_ACC, q)] = b0 + a * (f0 - b0)
+            st[_at(S_ACC + 1, q)] = b1 + a * (f1 - b1)
+            st[_at(S_ACC + 2, q)] = b2 + a * (f2 - b2)
+            st[_at(S_ACC + 3, q)] = b3 + a * (f3 - b3)
+            s0 += w * g0
+            s1 += w * g1
+            s2 += w * g2
+            s3 += w * g3
+            d = (f0 - b0) * g0 + (f1 - b1) * g1 + (f2 - b2) * g2 + (f3 - b3) * g3
+            gm = g if (ok & (a_raw <= alpha_max)) else zero  # dalpha/dG / o; 0 where clamped
+            gg = (d * t - st[_at(S_GRAD_TT, q)] * inv) * gm
+            qq = gg * o
+            sx += qq * dx
+            sy += qq * dy
+            sd += qq * d2
+            so += gg
+    return sx, sy, sd, so, s0, s1, s2, s3
 
 
 @njit(fastmath=_REASSOC, **_OPTS)
-def _backward_features(acc, grad, a_buf, t_buf, d_buf, q0, nq, fv, f):  # pragma: no cover
-    """One feature channel: dL/df_i (returned), the dL/dalpha share (into d_buf), blend acc."""
-    one = a_buf.dtype.type(1.0)
+def _backward_features(sem, sem_grad, st, q0, nq, fv, f):  # pragma: no cover - compiled
+    """Semantic channel f: dL/df_i (returned), its dL/dalpha share (into S_D), blend ``sem``."""
     b = np.uint64(q0)
     base = np.uint64(f * TILE_PIXELS) + b
-    g_sum = a_buf.dtype.type(0.0)
+    g_sum = st.dtype.type(0.0)
     for j in range(nq):
         q = b + np.uint64(j)
         p = base + np.uint64(j)
-        a = a_buf[q]
-        gr = grad[p]
-        behind = acc[p]
-        d_buf[q] += (fv - behind) * gr
-        g_sum += a * t_buf[q] * gr
-        acc[p] = a * fv + (one - a) * behind
+        a = st[_at(S_A, q)]
+        gr = sem_grad[p]
+        behind = sem[p]
+        st[_at(S_D, q)] += (fv - behind) * gr
+        g_sum += a * st[_at(S_T, q)] * gr
+        sem[p] = behind + a * (fv - behind)
     return g_sum
 
 
 @njit(fastmath=_REASSOC, **_OPTS)
-def _backward_geometry(grad_tt, a_buf, t_buf, g_buf, d_buf, xq, yq, q0, nq, u, v,
-                       o):  # pragma: no cover - compiled
-    """Sums of dL/dalpha * dalpha/d(...) over the run: (sum Q dx, sum Q dy, sum Q d2, sum ga G)
-    with Q = dL/dalpha * o * G; zero where alpha was clamped or the pixel skipped."""
-    one = a_buf.dtype.type(1.0)
-    zero = a_buf.dtype.type(0.0)
+def _backward_geometry(st, q0, nq, u, v, o):  # pragma: no cover - compiled
+    """The geometry sums of :func:`_backward_splat` from its buffer slots (semantic case)."""
+    zero = st.dtype.type(0.0)
     sx = zero
     sy = zero
     sd = zero
@@ -320,11 +435,11 @@ def _backward_geometry(grad_tt, a_buf, t_buf, g_buf, d_buf, xq, yq, q0, nq, u, v
     b = np.uint64(q0)
     for j in range(nq):
         q = b + np.uint64(j)
-        ga = d_buf[q] * t_buf[q] - grad_tt[q] / (one - a_buf[q])
-        gg = ga * g_buf[q]
+        gg = (st[_at(S_D, q)] * st[_at(S_T, q)]
+              - st[_at(S_GRAD_TT, q)] * st[_at(S_INV, q)]) * st[_at(S_G, q)]
         qq = gg * o
-        dx = xq[q] - u
-        dy = yq[q] - v
+        dx = st[_at(S_XQ, q)] - u
+        dy = st[_at(S_YQ, q)] - v
         sx += qq * dx
         sy += qq * dy
         sd += qq * (dx * dx + dy * dy)
@@ -338,121 +453,157 @@ def _backward_geometry(grad_tt, a_buf, t_buf, g_buf, d_buf, xq, yq, q0, nq, u, v
 
 
 @njit(**_OPTS)
-def _tile_coordinates(dtype_like):  # pragma: no cover - compiled
-    """Pixel-centre coordinates (x, y) of the flat tile index q, relative to the tile corner."""
-    xq = np.empty(TILE_PIXELS, dtype_like.dtype)
-    yq = np.empty(TILE_PIXELS, dtype_like.dtype)
+def _tile_state(n_slots, dtype_like):  # pragma: no cover - compiled
+    """A zeroed tile state with the pixel-centre coordinates of q (relative to the tile corner)."""
+    st = np.zeros(n_slots * TILE_PIXELS, dtype_like.dtype)
     for q in range(TILE_PIXELS):
-        xq[q] = (q % TILE_W) + 0.5
-        yq[q] = (q // TILE_W) + 0.5
-    return xq, yq
+        st[S_XQ * TILE_PIXELS + q] = (q % TILE_W) + 0.5
+        st[S_YQ * TILE_PIXELS + q] = (q // TILE_W) + 0.5
+    return st
+
+
+@njit(inline="always", **_OPTS)
+def _run(boxes, i, oy, row_ok):  # pragma: no cover - compiled
+    """(q0, nq) of splat i's rows inside the tile at row oy, trimmed to rows where ``row_ok`` and
+    padded to an even number of rows; nq = 0 when no row is left."""
+    r0 = max(boxes[i, 2] - oy, 0)
+    r1 = min(boxes[i, 3] - oy, TILE_H - 1)
+    while r0 <= r1 and not row_ok[r0]:
+        r0 += 1
+    while r1 >= r0 and not row_ok[r1]:
+        r1 -= 1
+    if r0 > r1:
+        return 0, 0
+    if (r1 - r0) % 2 == 0:  # odd row count
+        if r1 < TILE_H - 1:
+            r1 += 1
+        else:
+            r0 -= 1
+    return r0 * TILE_W, (r1 - r0 + 1) * TILE_W
 
 
 @njit(parallel=True, **_OPTS)
 def forward_tiles(params, boxes, feats, tile_start, entry_splat, tile_order, width, height,
                   n_tiles_x, alpha_max, alpha_min, t_min,
-                  out_feat, out_trans, out_last, entry_hits, entry_wmax):  # pragma: no cover
+                  out_feat, out_trans, out_last, entry_hits, entry_wsum):  # pragma: no cover
     """Composite every tile front to back; fills the images and per-entry statistics."""
     n_feat = feats.shape[1]
+    n_sem = n_feat - N_BASE
     n_tiles = tile_start.shape[0] - 1
-    xq, yq = _tile_coordinates(feats)
     for it in prange(n_tiles):
         t = tile_order[it]
         ox = (t % n_tiles_x) * TILE_W
         oy = (t // n_tiles_x) * TILE_H
         nx = min(TILE_W, width - ox)
         ny = min(TILE_H, height - oy)
-        trans = np.full(TILE_PIXELS, -1.0, feats.dtype)  # pixels outside the image start finished
-        last = np.full(TILE_PIXELS, -1, np.int32)
-        weight = np.zeros(TILE_PIXELS, feats.dtype)
-        acc = np.zeros(n_feat * TILE_PIXELS, feats.dtype)
+        fox = params.dtype.type(ox)  # int - float would promote to float64
+        foy = params.dtype.type(oy)
+        st = _tile_state(N_FWD_SLOTS, feats)
+        sem = np.zeros(max(n_sem, 1) * TILE_PIXELS, feats.dtype)
+        for q in range(TILE_PIXELS):
+            st[S_TRANS * TILE_PIXELS + q] = -1.0  # pixels outside the image start finished
+            st[S_LAST * TILE_PIXELS + q] = -1.0
         for r in range(ny):
             for c in range(nx):
-                trans[r * TILE_W + c] = 1.0
+                st[S_TRANS * TILE_PIXELS + r * TILE_W + c] = 1.0
+        row_live = np.zeros(TILE_H, np.bool_)
+        _live_rows(st, row_live)
         e0 = tile_start[t]
         e1 = tile_start[t + 1]
         for k in range(e1 - e0):
             i = entry_splat[e0 + k]
-            r0 = max(boxes[i, 2] - oy, 0)
-            r1 = min(boxes[i, 3] - oy, TILE_H - 1)
-            q0 = r0 * TILE_W
-            nq = (r1 - r0 + 1) * TILE_W
-            u = params[i, PARAM_U] - ox
-            v = params[i, PARAM_V] - oy
-            hits, wmax = _forward_splat(trans, last, weight, xq, yq, q0, nq, u, v,
-                                        params[i, PARAM_S], params[i, PARAM_CUT2],
-                                        params[i, PARAM_OPACITY], alpha_max, alpha_min, t_min,
-                                        np.int32(k))
-            if hits > 0:
-                _accumulate(acc, weight, q0, nq, feats, i)
+            q0, nq = _run(boxes, i, oy, row_live)
+            if nq == 0:
+                continue
+            hits, wsum = _forward_splat(st, q0, nq, params[i, PARAM_U] - fox,
+                                        params[i, PARAM_V] - foy, params[i, PARAM_S],
+                                        params[i, PARAM_CUT2], params[i, PARAM_OPACITY],
+                                        alpha_max, alpha_min, t_min, feats.dtype.type(k),
+                                        feats[i, 0], feats[i, 1], feats[i, 2], feats[i, 3])
+            if n_sem > 0 and hits > 0:
+                _accumulate(sem, st, q0, nq, feats, i)
             entry_hits[e0 + k] = np.int32(hits)
-            entry_wmax[e0 + k] = wmax
-            if (k & 15) == 15 and _all_finished(trans):  # then skip the tile's remaining splats
+            entry_wsum[e0 + k] = wsum
+            if (k & 7) == 7 and _live_rows(st, row_live) == 0:  # the tile is done
                 break
         for r in range(ny):
             for c in range(nx):
                 q = r * TILE_W + c
-                out_trans[oy + r, ox + c] = abs(trans[q])
-                out_last[oy + r, ox + c] = last[q]
-                for f in range(n_feat):
-                    out_feat[oy + r, ox + c, f] = acc[f * TILE_PIXELS + q]
+                out_trans[oy + r, ox + c] = abs(st[S_TRANS * TILE_PIXELS + q])
+                out_last[oy + r, ox + c] = np.int32(st[S_LAST * TILE_PIXELS + q])
+                for f in range(N_BASE):
+                    out_feat[oy + r, ox + c, f] = st[(S_ACC + f) * TILE_PIXELS + q]
+                for f in range(n_sem):
+                    out_feat[oy + r, ox + c, N_BASE + f] = sem[f * TILE_PIXELS + q]
 
 
 @njit(parallel=True, **_OPTS)
 def backward_tiles(params, boxes, feats, tile_start, entry_splat, tile_order, width, height,
-                   n_tiles_x, alpha_max, alpha_min, out_trans, out_last, grad_feat, grad_trans,
-                   entry_grads):  # pragma: no cover - compiled
+                   n_tiles_x, alpha_max, alpha_min, out_trans, out_last, entry_hits, grad_feat,
+                   grad_trans, entry_grads):  # pragma: no cover - compiled
     """Per-entry gradients [E, 4 + F]: d/du, d/dv, d/dr2d, d/dopacity, d/dfeatures."""
     n_feat = feats.shape[1]
+    n_sem = n_feat - N_BASE
+    keep = n_sem > 0
     n_tiles = tile_start.shape[0] - 1
-    xq, yq = _tile_coordinates(feats)
     for it in prange(n_tiles):
         t = tile_order[it]
         ox = (t % n_tiles_x) * TILE_W
         oy = (t // n_tiles_x) * TILE_H
         nx = min(TILE_W, width - ox)
         ny = min(TILE_H, height - oy)
-        trans = np.ones(TILE_PIXELS, feats.dtype)
-        last = np.full(TILE_PIXELS, -1, np.int32)
-        grad = np.zeros(n_feat * TILE_PIXELS, feats.dtype)
-        grad_tt = np.zeros(TILE_PIXELS, feats.dtype)  # dL/dT_final * T_final
-        acc = np.zeros(n_feat * TILE_PIXELS, feats.dtype)
-        a_buf = np.zeros(TILE_PIXELS, feats.dtype)
-        t_buf = np.zeros(TILE_PIXELS, feats.dtype)
-        g_buf = np.zeros(TILE_PIXELS, feats.dtype)
-        d_buf = np.zeros(TILE_PIXELS, feats.dtype)
-        k_max = -1
+        fox = params.dtype.type(ox)
+        foy = params.dtype.type(oy)
+        st = _tile_state(N_BWD_SLOTS, feats)
+        sem = np.zeros(max(n_sem, 1) * TILE_PIXELS, feats.dtype)
+        sem_grad = np.zeros(max(n_sem, 1) * TILE_PIXELS, feats.dtype)
+        for q in range(TILE_PIXELS):
+            st[S_TRANS * TILE_PIXELS + q] = 1.0
+            st[S_LAST * TILE_PIXELS + q] = -1.0
+        row_last = np.full(TILE_H, -1, np.int32)  # last contributing entry of each row
         for r in range(ny):
             for c in range(nx):
                 q = r * TILE_W + c
                 tf = out_trans[oy + r, ox + c]
-                trans[q] = tf
+                st[S_TRANS * TILE_PIXELS + q] = tf
                 lq = out_last[oy + r, ox + c]
-                last[q] = lq
-                k_max = max(k_max, lq)
-                grad_tt[q] = grad_trans[oy + r, ox + c] * tf
-                for f in range(n_feat):
-                    grad[f * TILE_PIXELS + q] = grad_feat[oy + r, ox + c, f]
+                st[S_LAST * TILE_PIXELS + q] = lq
+                row_last[r] = max(row_last[r], lq)
+                st[S_GRAD_TT * TILE_PIXELS + q] = grad_trans[oy + r, ox + c] * tf
+                for f in range(N_BASE):
+                    st[(S_GRAD + f) * TILE_PIXELS + q] = grad_feat[oy + r, ox + c, f]
+                for f in range(n_sem):
+                    sem_grad[f * TILE_PIXELS + q] = grad_feat[oy + r, ox + c, N_BASE + f]
+        k_max = row_last.max()
+        row_ok = np.zeros(TILE_H, np.bool_)
         e0 = tile_start[t]
         for k in range(k_max, -1, -1):
             e = e0 + k
+            if entry_hits[e] == 0:
+                continue
+            for r in range(TILE_H):
+                row_ok[r] = row_last[r] >= k
             i = entry_splat[e]
-            r0 = max(boxes[i, 2] - oy, 0)
-            r1 = min(boxes[i, 3] - oy, TILE_H - 1)
-            q0 = r0 * TILE_W
-            nq = (r1 - r0 + 1) * TILE_W
-            u = params[i, PARAM_U] - ox
-            v = params[i, PARAM_V] - oy
+            q0, nq = _run(boxes, i, oy, row_ok)
+            if nq == 0:
+                continue
+            u = params[i, PARAM_U] - fox
+            v = params[i, PARAM_V] - foy
             o = params[i, PARAM_OPACITY]
             s = params[i, PARAM_S]
-            _backward_alpha(trans, last, a_buf, t_buf, g_buf, d_buf, xq, yq, q0, nq, u, v, s,
-                            params[i, PARAM_CUT2], o, alpha_max, alpha_min, np.int32(k))
-            for f in range(n_feat):
-                entry_grads[e, N_GEOM_GRADS + f] = _backward_features(
-                    acc, grad, a_buf, t_buf, d_buf, q0, nq, feats[i, f], f)
-            sx, sy, sd, so = _backward_geometry(grad_tt, a_buf, t_buf, g_buf, d_buf, xq, yq, q0,
-                                                nq, u, v, o)
-            two_s = 2.0 * s
+            sx, sy, sd, so, s0, s1, s2, s3 = _backward_splat(
+                st, q0, nq, u, v, s, params[i, PARAM_CUT2], o, alpha_max, alpha_min,
+                feats.dtype.type(k), feats[i, 0], feats[i, 1], feats[i, 2], feats[i, 3], keep)
+            entry_grads[e, N_GEOM_GRADS + 0] = s0
+            entry_grads[e, N_GEOM_GRADS + 1] = s1
+            entry_grads[e, N_GEOM_GRADS + 2] = s2
+            entry_grads[e, N_GEOM_GRADS + 3] = s3
+            if keep:
+                for f in range(n_sem):
+                    entry_grads[e, N_GEOM_GRADS + N_BASE + f] = _backward_features(
+                        sem, sem_grad, st, q0, nq, feats[i, N_BASE + f], f)
+                sx, sy, sd, so = _backward_geometry(st, q0, nq, u, v, o)
+            two_s = s + s
             entry_grads[e, 0] = two_s * sx  # d/du: dalpha/du = alpha 2 s (x - u)
             entry_grads[e, 1] = two_s * sy
             entry_grads[e, 2] = sd * two_s / params[i, PARAM_RADIUS]  # alpha d2 / r^3
@@ -474,8 +625,8 @@ def sum_entries(entry_values, splat_start, splat_entries, out):  # pragma: no co
 
 
 @njit(parallel=True, **_OPTS)
-def reduce_stats(entry_hits, entry_wmax, splat_start, splat_entries, hits, wmax):  # pragma: no cover
-    """Per-splat pixel count (sum) and largest weight (max) over its entries."""
+def reduce_stats(entry_hits, entry_wsum, splat_start, splat_entries, hits, wsum):  # pragma: no cover
+    """Per-splat pixel count and weight sum over its entries (in tile order)."""
     m = splat_start.shape[0] - 1
     for i in prange(m):
         h = 0
@@ -483,6 +634,6 @@ def reduce_stats(entry_hits, entry_wmax, splat_start, splat_entries, hits, wmax)
         for j in range(splat_start[i], splat_start[i + 1]):
             e = splat_entries[j]
             h += entry_hits[e]
-            w = max(w, entry_wmax[e])
+            w += entry_wsum[e]
         hits[i] = h
-        wmax[i] = w
+        wsum[i] = w

@@ -44,7 +44,7 @@ def composite_reference(
     band_rows: int = 32,
 ) -> tuple[Tensor, Tensor, Tensor, Tensor]:
     """Composite splats; returns (features [H, W, F], transmittance [H, W], n_pixels [N] int32,
-    max_weight [N]). The last two are detached statistics."""
+    weight_sum [N]). The last two are detached statistics."""
     device, dtype = splats.features.device, splats.features.dtype
     n, f = splats.features.shape
     order = visible_order(splats, settings)
@@ -64,7 +64,7 @@ def composite_reference(
     out_rows: list[Tensor] = []
     log_t_rows: list[Tensor] = []
     n_pixels = torch.zeros(order.shape[0], dtype=torch.int32, device=device)
-    max_weight = torch.zeros(order.shape[0], dtype=dtype, device=device)
+    weight_sum = torch.zeros(order.shape[0], dtype=dtype, device=device)
     for band_y0 in range(0, height, band_rows):
         band_y1 = min(band_y0 + band_rows, height) - 1
         sel = torch.nonzero(has_box & (y0 <= band_y1) & (y1 >= band_y0)).flatten()  # depth order
@@ -111,12 +111,12 @@ def composite_reference(
 
         w_det = weight.detach()
         n_pixels.index_add_(0, gs, (w_det > 0).to(torch.int32))
-        max_weight.scatter_reduce_(0, gs, w_det, reduce="amax")
+        weight_sum.index_add_(0, gs, w_det)
 
     image = torch.cat(out_rows, 0) if out_rows else torch.zeros(0, width, f, dtype=dtype, device=device)
     transmittance = torch.exp(torch.cat(log_t_rows, 0)).to(dtype) if log_t_rows else image[..., 0]
     n_full = torch.zeros(n, dtype=torch.int32, device=device)
     n_full[order] = n_pixels
     w_full = torch.zeros(n, dtype=dtype, device=device)
-    w_full[order] = max_weight
+    w_full[order] = weight_sum
     return image, transmittance, n_full, w_full

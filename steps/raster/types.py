@@ -64,7 +64,8 @@ class GaussianStats:
 
     radii2d: Tensor  # [N] or [B, N], pixels; 0 where the Gaussian was culled
     n_pixels: Tensor  # [N] or [B, N], int32; pixels where its weight T * alpha was > 0
-    max_weight: Tensor  # [N] or [B, N]; largest weight T * alpha over all pixels (0 if none)
+    weight_sum: Tensor  # [N] or [B, N]; sum over pixels of its weight T * alpha (its share of
+    # the silhouette image; 0 if it was not drawn)
 
 
 @dataclass(frozen=True)
