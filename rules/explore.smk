@@ -20,6 +20,6 @@ rule explore_scene:
     benchmark:
         "benchmarks/explore/{split}/{scene}.tsv"
     shell:
-        "python -m steps.explore --episodes-root {EPISODES} --split {wildcards.split} --scene {wildcards.scene} "
+        "python -m steps.explore --episodes {input.content} --split {wildcards.split} --scene {wildcards.scene} "
         "--scene-dir {params.scene_dir} --out {output.observations} --map-png {output.map} "
         "--stats {output.stats} --config-json {params.config_json:q} 2> {log}"

@@ -16,22 +16,16 @@ from steps.sim.interface import Action
 from steps.sim.params import simulator_params
 from steps.sim.runner import run_episode
 
-from _sim_world import world_fixture
-
-
-@pytest.fixture(scope="session")
-def _tiny_world(request, tmp_path_factory):
-    return world_fixture(request, tmp_path_factory)
 
 
 @pytest.fixture(scope="module")
-def content(_tiny_world):
-    return read_split(_tiny_world.episodes_root, _tiny_world.split)[_tiny_world.scene]
+def content(tiny_world):
+    return read_split(tiny_world.episodes_root, tiny_world.split)[tiny_world.scene]
 
 
 @pytest.fixture(scope="module")
-def sim(_tiny_world):
-    with BuiltinSimulator(simulator_params(_tiny_world.config), _tiny_world.scene_paths) as s:
+def sim(tiny_world):
+    with BuiltinSimulator(simulator_params(tiny_world.config), tiny_world.scene_paths) as s:
         yield s
 
 
@@ -69,9 +63,9 @@ def test_oracle_reaches_single_point_goals_from_anywhere(sim, content):
 
 
 @pytest.mark.parametrize("turn_angle", [25.0, 45.0])
-def test_oracle_with_other_turn_angles(_tiny_world, content, turn_angle):
-    params = replace(simulator_params(_tiny_world.config), turn_angle=turn_angle)
-    with BuiltinSimulator(params, _tiny_world.scene_paths) as sim:
+def test_oracle_with_other_turn_angles(tiny_world, content, turn_angle):
+    params = replace(simulator_params(tiny_world.config), turn_angle=turn_angle)
+    with BuiltinSimulator(params, tiny_world.scene_paths) as sim:
         for episode in content.episodes:
             assert run_episode(sim, OracleAgent(sim), episode).metrics.success == 1.0
 

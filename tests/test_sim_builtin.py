@@ -18,22 +18,16 @@ from steps.sim.params import simulator_params
 from steps.world.episodes import coverage
 from steps.world.files import load_mesh_objects, load_metadata
 
-from _sim_world import world_fixture
-
-
-@pytest.fixture(scope="session")
-def _tiny_world(request, tmp_path_factory):
-    return world_fixture(request, tmp_path_factory)
 
 
 @pytest.fixture(scope="module")
-def episodes(_tiny_world):
-    return read_split(_tiny_world.episodes_root, _tiny_world.split)[_tiny_world.scene].episodes
+def episodes(tiny_world):
+    return read_split(tiny_world.episodes_root, tiny_world.split)[tiny_world.scene].episodes
 
 
 @pytest.fixture(scope="module")
-def sim(_tiny_world):
-    s = BuiltinSimulator(simulator_params(_tiny_world.config), _tiny_world.scene_paths)
+def sim(tiny_world):
+    s = BuiltinSimulator(simulator_params(tiny_world.config), tiny_world.scene_paths)
     yield s
     s.close()
 
@@ -47,12 +41,12 @@ def _open_cell(grid, clearance: float) -> np.ndarray:
     return np.array([float(x), grid.floor_height, float(z)])
 
 
-def test_params_from_config_and_defaults(_tiny_world):
-    p = simulator_params(_tiny_world.config)
+def test_params_from_config_and_defaults(tiny_world):
+    p = simulator_params(tiny_world.config)
     assert (p.turn_angle, p.forward_step, p.allow_sliding, p.success_distance, p.max_steps) == (30.0, 0.25, False, 0.1, 1000)
     assert (p.sensor.width, p.sensor.height, p.sensor.hfov, p.sensor.min_depth, p.sensor.max_depth) == (480, 640, 42.0, 0.5, 5.0)
     assert (p.agent_radius, p.agent_height, p.sensor_height) == (0.17, 1.41, 1.31)
-    q = simulator_params({**_tiny_world.config, "simulator": {"turn_angle": 25, "sensor": {"width": 240}}})
+    q = simulator_params({**tiny_world.config, "simulator": {"turn_angle": 25, "sensor": {"width": 240}}})
     assert q.turn_angle == 25 and q.sensor.width == 240 and q.sensor.height == 640
     with pytest.raises(ValueError, match="simulator.turn_angel"):
         simulator_params({"simulator": {"turn_angel": 25}})
@@ -65,9 +59,9 @@ def test_is_a_simulator(sim):
 
 
 @pytest.mark.parametrize("turn_angle,forward_step", [(30.0, 0.25), (25.0, 0.3)])
-def test_actions_move_and_turn_exactly_as_configured(_tiny_world, turn_angle, forward_step):
-    params = replace(simulator_params(_tiny_world.config), turn_angle=turn_angle, forward_step=forward_step)
-    sim = BuiltinSimulator(params, _tiny_world.scene_paths)
+def test_actions_move_and_turn_exactly_as_configured(tiny_world, turn_angle, forward_step):
+    params = replace(simulator_params(tiny_world.config), turn_angle=turn_angle, forward_step=forward_step)
+    sim = BuiltinSimulator(params, tiny_world.scene_paths)
     start = _open_cell(sim.grid, 0.5)
     for yaw0 in (0.0, 1.0, -2.5):
         sim.set_agent_state(AgentState(start, quat_from_yaw(yaw0)))
@@ -149,9 +143,9 @@ def _xz_distance_to_triangles(point: np.ndarray, tris: np.ndarray) -> float:
     return best
 
 
-def test_furniture_blocks_motion(sim, _tiny_world):
-    meta = load_metadata(_tiny_world.scene_paths.scene_json)
-    meshes = {o.object_id: o for o in load_mesh_objects(_tiny_world.scene_paths.glb)}
+def test_furniture_blocks_motion(sim, tiny_world):
+    meta = load_metadata(tiny_world.scene_paths.scene_json)
+    meshes = {o.object_id: o for o in load_mesh_objects(tiny_world.scene_paths.glb)}
     grid = sim.grid
     pts = grid.navigable_points()
     blocked_by_furniture = 0
@@ -180,9 +174,9 @@ def test_furniture_blocks_motion(sim, _tiny_world):
     assert blocked_by_furniture >= 3
 
 
-def test_sliding_keeps_moving_along_walls(_tiny_world):
-    params = replace(simulator_params(_tiny_world.config), allow_sliding=True)
-    sim = BuiltinSimulator(params, _tiny_world.scene_paths)
+def test_sliding_keeps_moving_along_walls(tiny_world):
+    params = replace(simulator_params(tiny_world.config), allow_sliding=True)
+    sim = BuiltinSimulator(params, tiny_world.scene_paths)
     start = _open_cell(sim.grid, 0.3)
     yaw = math.radians(20)  # oblique to the axis-aligned walls
     state = AgentState(start, quat_from_yaw(yaw))
@@ -216,9 +210,9 @@ def test_observation_shapes_types_and_pose(sim, episodes):
     assert obs2.step == 1 and obs2.goal_image is obs.goal_image
 
 
-def test_resolution_and_hfov_are_config(_tiny_world, episodes):
-    params = replace(simulator_params(_tiny_world.config), sensor=SensorParams(width=240, height=320, hfov=60.0))
-    with BuiltinSimulator(params, _tiny_world.scene_paths) as sim:
+def test_resolution_and_hfov_are_config(tiny_world, episodes):
+    params = replace(simulator_params(tiny_world.config), sensor=SensorParams(width=240, height=320, hfov=60.0))
+    with BuiltinSimulator(params, tiny_world.scene_paths) as sim:
         obs = sim.reset(episodes[0])
         assert obs.rgb.shape == (320, 240, 3) and obs.depth.shape == (320, 240)
 
@@ -246,8 +240,8 @@ def _ray_triangle_depth(origin, directions, triangles):
     return out, hit_face
 
 
-def test_depth_and_ids_agree_with_ray_casting_the_mesh(sim, _tiny_world, episodes):
-    objects = load_mesh_objects(_tiny_world.scene_paths.glb)
+def test_depth_and_ids_agree_with_ray_casting_the_mesh(sim, tiny_world, episodes):
+    objects = load_mesh_objects(tiny_world.scene_paths.glb)
     tris, ids = [], []
     for o in objects:
         for prim in o.primitives:
@@ -283,9 +277,9 @@ def test_depth_and_ids_agree_with_ray_casting_the_mesh(sim, _tiny_world, episode
     assert checked > 100
 
 
-def test_goal_image_equals_the_one_episode_generation_measured(sim, _tiny_world):
-    content = read_split(_tiny_world.episodes_root, _tiny_world.split)[_tiny_world.scene]
-    fresh = MeshRenderer(load_mesh_objects(_tiny_world.scene_paths.glb))
+def test_goal_image_equals_the_one_episode_generation_measured(sim, tiny_world):
+    content = read_split(tiny_world.episodes_root, tiny_world.split)[tiny_world.scene]
+    fresh = MeshRenderer(load_mesh_objects(tiny_world.scene_paths.glb))
     try:
         for goal in list(content.goals.values())[:3]:
             ig = goal.image_goals[0]
@@ -332,18 +326,18 @@ def test_reset_rejects_another_scene(sim, episodes):
         sim.reset(other)
 
 
-def test_deterministic(_tiny_world, episodes):
-    params = simulator_params(_tiny_world.config)
+def test_deterministic(tiny_world, episodes):
+    params = simulator_params(tiny_world.config)
     frames = []
     for _ in range(2):
-        with BuiltinSimulator(params, _tiny_world.scene_paths) as s:
+        with BuiltinSimulator(params, tiny_world.scene_paths) as s:
             s.reset(episodes[1])
             frames.append(s.step(Action.MOVE_FORWARD).rgb)
     assert np.array_equal(frames[0], frames[1])
 
 
-def test_two_simulators_in_one_process_render_correctly(_tiny_world, episodes, sim):
+def test_two_simulators_in_one_process_render_correctly(tiny_world, episodes, sim):
     reference = sim.reset(episodes[0]).depth
-    with BuiltinSimulator(simulator_params(_tiny_world.config), _tiny_world.scene_paths) as other:
+    with BuiltinSimulator(simulator_params(tiny_world.config), tiny_world.scene_paths) as other:
         other.reset(episodes[1])  # creates (and makes current) a second GL context
         assert np.array_equal(sim.reset(episodes[0]).depth, reference)

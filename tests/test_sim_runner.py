@@ -18,12 +18,6 @@ from steps.sim.metrics import episode_metrics
 from steps.sim.params import simulator_params
 from steps.sim.runner import METRICS_COLUMNS, TRAJECTORY_COLUMNS, read_metrics, run_episode, run_episodes
 
-from _sim_world import world_fixture
-
-
-@pytest.fixture(scope="session")
-def _tiny_world(request, tmp_path_factory):
-    return world_fixture(request, tmp_path_factory)
 
 
 def _small(config):
@@ -32,8 +26,8 @@ def _small(config):
 
 
 @pytest.fixture(scope="module")
-def episodes(_tiny_world):
-    return read_split(_tiny_world.episodes_root, _tiny_world.split)[_tiny_world.scene].episodes
+def episodes(tiny_world):
+    return read_split(tiny_world.episodes_root, tiny_world.split)[tiny_world.scene].episodes
 
 
 class Scripted:
@@ -63,8 +57,8 @@ class Wanderer:
         return "turn_left"
 
 
-def test_scripted_episode_metrics_match_a_hand_recomputation(_tiny_world, episodes):
-    with BuiltinSimulator(_small(_tiny_world.config), _tiny_world.scene_paths) as sim:
+def test_scripted_episode_metrics_match_a_hand_recomputation(tiny_world, episodes):
+    with BuiltinSimulator(_small(tiny_world.config), tiny_world.scene_paths) as sim:
         agent = Scripted()
         e = episodes[0]
         result = run_episode(sim, agent, e)
@@ -88,36 +82,36 @@ def test_scripted_episode_metrics_match_a_hand_recomputation(_tiny_world, episod
         assert recomputed == m
 
 
-def test_episodes_end_at_max_steps_without_success(_tiny_world, episodes):
-    with BuiltinSimulator(simulator_params(_tiny_world.config), _tiny_world.scene_paths) as sim:
+def test_episodes_end_at_max_steps_without_success(tiny_world, episodes):
+    with BuiltinSimulator(simulator_params(tiny_world.config), tiny_world.scene_paths) as sim:
         result = run_episode(sim, Wanderer(), episodes[0], max_steps=7)
     assert result.metrics.num_steps == 7 and not result.metrics.stop_called and result.metrics.success == 0.0
     assert len(result.trajectory) == 8
 
 
-def test_run_episodes_tables(_tiny_world, episodes):
-    params = _small(_tiny_world.config)
+def test_run_episodes_tables(tiny_world, episodes):
+    params = _small(tiny_world.config)
     metrics, trajectories = run_episodes(
-        episodes[:2], lambda e: open_simulator(params, e, _tiny_world.scene_paths.directory.parent),
+        episodes[:2], lambda e: open_simulator(params, e, tiny_world.scene_paths.directory.parent),
         lambda sim: Scripted(), progress=False)
     assert list(metrics.columns) == list(METRICS_COLUMNS) and len(metrics) == 2
     assert list(trajectories.columns) == list(TRAJECTORY_COLUMNS) and len(trajectories) == 20
     assert (metrics["num_steps"] == 9).all()
 
 
-def test_find_scene_paths_accepts_the_three_layouts(_tiny_world, episodes, tmp_path):
-    paths = _tiny_world.scene_paths
+def test_find_scene_paths_accepts_the_three_layouts(tiny_world, episodes, tmp_path):
+    paths = tiny_world.scene_paths
     for where in (paths.directory, paths.directory.parent):
         assert find_scene_paths(where, episodes[0]).glb == paths.glb
     with pytest.raises(FileNotFoundError):
         find_scene_paths(tmp_path, episodes[0])
 
 
-def test_command_line_writes_both_tables(_tiny_world, tmp_path):
+def test_command_line_writes_both_tables(tiny_world, tmp_path):
     out_m, out_t, log = tmp_path / "m.csv", tmp_path / "t.csv", tmp_path / "run.log"
-    config_json = json.dumps(_tiny_world.config)
-    code = main(["--episodes-root", str(_tiny_world.episodes_root), "--split", _tiny_world.split,
-                 "--scene-dir", str(_tiny_world.scene_paths.directory), "--out-metrics", str(out_m),
+    config_json = json.dumps(tiny_world.config)
+    code = main(["--episodes-root", str(tiny_world.episodes_root), "--split", tiny_world.split,
+                 "--scene-dir", str(tiny_world.scene_paths.directory), "--out-metrics", str(out_m),
                  "--out-trajectories", str(out_t), "--config-json", config_json, "--log", str(log)])
     assert code == 0
     metrics = read_metrics(out_m)
@@ -130,8 +124,8 @@ def test_command_line_writes_both_tables(_tiny_world, tmp_path):
     assert "success 1.000" in log.read_text()
 
 
-def test_command_line_reports_errors(_tiny_world, tmp_path, capsys):
+def test_command_line_reports_errors(tiny_world, tmp_path, capsys):
     code = main(["--episodes-root", str(tmp_path), "--split", "val", "--scene-dir", str(tmp_path),
                  "--out-metrics", str(tmp_path / "m.csv"), "--out-trajectories", str(tmp_path / "t.csv"),
-                 "--config-json", json.dumps(_tiny_world.config)])
+                 "--config-json", json.dumps(tiny_world.config)])
     assert code == 2 and "does not exist" in capsys.readouterr().err

@@ -1,6 +1,6 @@
 """The exploration stage: frontier exploration of one scene -> observations HDF5 (+ map PNG, stats JSON).
 
-    python -m steps.explore --episodes-root DIR --split val --scene <SceneID> --scene-dir DIR \\
+    python -m steps.explore --episodes .../content/<SceneID>.json.gz --split val --scene <SceneID> --scene-dir DIR \\
         --out results/val/<SceneID>/observations.h5 --map-png ... --stats ... [config args]
 
 The exploration episode starts at the scene's first IIN episode's start pose (the paper explores
@@ -30,7 +30,7 @@ from .store import ObservationReader
 
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(prog="python -m steps.explore", description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    parser.add_argument("--episodes-root", type=Path, required=True, help="holds {split}/content/<SceneID>.json.gz")
+    parser.add_argument("--episodes", type=Path, required=True, help="the scene's IIN content file <SceneID>.json.gz")
     parser.add_argument("--split", required=True)
     parser.add_argument("--scene", required=True)
     parser.add_argument("--scene-dir", type=Path, required=True, help="the scene's folder (built-in backend) or scenes root")
@@ -42,7 +42,7 @@ def main(argv: list[str] | None = None) -> int:
     log = setup_logging(args.log)
     try:
         config = resolve_config(args)
-        content = read_scene_episodes(args.episodes_root / args.split / "content" / f"{args.scene}.json.gz")
+        content = read_scene_episodes(args.episodes)
         if not content.episodes:
             raise ValueError(f"scene {args.scene} has no episodes to start the exploration from")
         sim_params = simulator_params(config)

@@ -1,7 +1,7 @@
 """Ground-truth coverage of an exploration run, measured by the harness (never by the agent).
 
 A navigable cell of the simulator's navigation grid counts as *seen* when it lies inside the
-horizontal field of view of some kept frame, within the sensor's maximum depth, with a clear line
+horizontal field of view of some kept frame, within the sensor's maximum (planar) depth, with a clear line
 of sight at the camera's height: the occluders are the scene's true geometry cut by the horizontal
 plane through the camera (walls, doors' frames, tall furniture; low furniture does not hide what
 is behind it from a camera above it).
@@ -41,9 +41,12 @@ def seen_cells(grid: NavGrid, c2w: np.ndarray, hfov_deg: float, max_depth: float
     for pose in np.asarray(c2w):
         forward = -pose[:3, 2]
         yaw = math.atan2(-forward[0], -forward[2])
-        angles = yaw + np.radians(np.linspace(-hfov_deg / 2, hfov_deg / 2, n_rays))  # [A]
-        xs = pose[0, 3] - np.sin(angles)[:, None] * distances  # [A, S]
-        zs = pose[2, 3] - np.cos(angles)[:, None] * distances
+        offsets = np.radians(np.linspace(-hfov_deg / 2, hfov_deg / 2, n_rays))  # [A]
+        angles = yaw + offsets
+        # Depth is planar: a ray off the optical axis reaches max_depth / cos(offset).
+        reach = distances[None, :] / np.cos(offsets)[:, None]  # [A, S]
+        xs = pose[0, 3] - np.sin(angles)[:, None] * reach
+        zs = pose[2, 3] - np.cos(angles)[:, None] * reach
         rows = np.rint((zs - grid.origin_z) / grid.cell).astype(int)
         cols = np.rint((xs - grid.origin_x) / grid.cell).astype(int)
         inside = (rows >= 0) & (rows < grid.shape[0]) & (cols >= 0) & (cols < grid.shape[1])

@@ -6,8 +6,8 @@ around the agent's start (``size_m`` on a side), so it needs no knowledge of the
 
 - *obstacle map*: cells holding depth points within ``obstacle_band`` metres above the floor,
   plus cells marked blocked after a failed forward step.
-- *exploration map*: cells the camera's frustum has seen: the cells of every depth point and the
-  cells its ray crosses on the way (free-space carving in the floor plane, up to ``max_depth``).
+- *exploration map*: cells the camera's frustum has seen: the cells that the floor projection of
+  every level or downward depth ray crosses, up to its hit or ``max_depth``.
 """
 
 from __future__ import annotations
@@ -84,8 +84,9 @@ class ExplorationMaps:
         valid = d > p.min_depth + 1e-4
         hit = valid & (d < p.max_depth - 1e-4)
         eye = c2w[:3, 3]
-        # Free-space carving along every valid ray's floor projection (to the hit, or to max range).
-        targets = points[valid]
+        # Free-space carving along the floor projection of every valid ray that looks level or down
+        # (to the hit, or to max range): a ray looking up passes over things that hide the floor.
+        targets = points[valid & (points[:, 1] <= eye[1] + 1e-6)]
         offsets = targets[:, [0, 2]] - eye[[0, 2]]
         lengths = np.linalg.norm(offsets, axis=1)
         steps = int(math.ceil(lengths.max() / (0.5 * p.cell))) + 1 if len(lengths) else 0
