@@ -19,15 +19,15 @@ class _Plan:
     """Everything the backward needs from the forward (all NumPy, O(splats + entries + pixels))."""
 
     order: np.ndarray  # [M] int, input index of the m-th splat front to back
-    params: np.ndarray  # [M, 6]
-    boxes: np.ndarray  # [M, 4] int32
-    feats: np.ndarray  # [M, F]
+    tab: np.ndarray  # [M, N_TAB] per-splat table in that order
+    feats: np.ndarray  # [M, F] features in that order (empty unless there are semantic channels)
     tile_start: np.ndarray  # [T + 1]
     entry_splat: np.ndarray  # [E] int32
     splat_start: np.ndarray  # [M + 1]
     splat_entries: np.ndarray  # [E]
     tile_order: np.ndarray  # [T]
     n_tiles_x: int
+    n_feat: int
     out_trans: np.ndarray  # [H, W]
     out_last: np.ndarray  # [H, W] int32
 
@@ -43,16 +43,16 @@ def _plan(splats: Splats, width: int, height: int, settings: RasterSettings) -> 
     opacities = _numpy(splats.opacities, dtype)
     depths = _numpy(splats.depths, dtype)
     feats = _numpy(splats.features, dtype)
-    n = means2d.shape[0]
+    n, n_feat = feats.shape
     np_dtype = feats.dtype.type
-    params = np.empty((n, nk.N_PARAMS), feats.dtype)
+    tab = np.empty((n, nk.N_TAB), feats.dtype)
     boxes = np.empty((n, 4), np.int32)
     visible = np.empty(n, np.bool_)
     if n > 0:
-        nk.cull_and_box(means2d, radii2d, opacities, depths, width, height,
+        nk.cull_and_box(means2d, radii2d, opacities, depths, feats, width, height,
                         np_dtype(settings.near), np_dtype(settings.cutoff_sigma),
                         np_dtype(settings.alpha_min), np_dtype(settings.min_radius2d),
-                        params, boxes, visible)
+                        tab, boxes, visible)
     vis = np.flatnonzero(visible)
     if feats.dtype == np.float32:
         # Positive float32 depths order like their bit patterns; ties keep the input order.
@@ -61,12 +61,14 @@ def _plan(splats: Splats, width: int, height: int, settings: RasterSettings) -> 
         order = vis[np.argsort(depths[vis], kind="stable")]
     n_tiles_x = -(-width // nk.TILE_W)
     n_tiles_y = -(-height // nk.TILE_H)
-    params_s, boxes_s, feats_s = nk.gather_sorted(order, params, boxes, feats)
-    tile_start, entry_splat, splat_start, splat_entries = nk.bin_tiles(boxes_s, n_tiles_x, n_tiles_y)
-    tile_order = nk.interleaved_tiles(n_tiles_x * n_tiles_y, max(numba.get_num_threads(), 1))
-    return _Plan(order, params_s, boxes_s, feats_s, tile_start, entry_splat, splat_start,
-                 splat_entries, tile_order, n_tiles_x,
-                 np.empty((height, width), feats.dtype), np.empty((height, width), np.int32))
+    threads = max(numba.get_num_threads(), 1)
+    tab_s, boxes_s, feats_s = nk.gather_sorted(order, tab, boxes, feats, n_feat > nk.N_BASE)
+    tile_start, entry_splat, splat_start, splat_entries = nk.bin_tiles(boxes_s, n_tiles_x,
+                                                                       n_tiles_y, 4 * threads)
+    tile_order = nk.interleaved_tiles(n_tiles_x * n_tiles_y, threads)
+    return _Plan(order, tab_s, feats_s, tile_start, entry_splat, splat_start, splat_entries,
+                 tile_order, n_tiles_x, n_feat, np.empty((height, width), feats.dtype),
+                 np.empty((height, width), np.int32))
 
 
 def composite_numba(splats: Splats, width: int, height: int, settings: RasterSettings
@@ -81,25 +83,21 @@ class _NumbaComposite(torch.autograd.Function):
     def forward(ctx, means2d, radii2d, opacities, depths, features, width, height, settings):
         plan = _plan(Splats(means2d, radii2d, opacities, depths, features), width, height,
                      settings)
-        dt = plan.feats.dtype.type
+        np_dtype = plan.tab.dtype
+        dt = np_dtype.type
         n, n_feat = features.shape
-        out_feat = np.zeros((height, width, n_feat), plan.feats.dtype)
+        out_feat = np.zeros((height, width, n_feat), np_dtype)
         n_entries = plan.entry_splat.shape[0]
         entry_hits = np.zeros(n_entries, np.int32)
-        entry_wsum = np.zeros(n_entries, plan.feats.dtype)
-        nk.forward_tiles(plan.params, plan.boxes, plan.feats, plan.tile_start, plan.entry_splat,
-                         plan.tile_order, width, height, plan.n_tiles_x, dt(settings.alpha_max),
+        entry_wsum = np.zeros(n_entries, np_dtype)
+        nk.forward_tiles(plan.tab, plan.feats, plan.tile_start, plan.entry_splat, plan.tile_order,
+                         width, height, plan.n_tiles_x, dt(settings.alpha_max),
                          dt(settings.alpha_min), dt(settings.transmittance_min), out_feat,
                          plan.out_trans, plan.out_last, entry_hits, entry_wsum)
-        m = plan.order.shape[0]
-        hits_s = np.zeros(m, np.int32)
-        wsum_s = np.zeros(m, plan.feats.dtype)
-        nk.reduce_stats(entry_hits, entry_wsum, plan.splat_start, plan.splat_entries, hits_s,
-                        wsum_s)
         hits = np.zeros(n, np.int32)
-        wsum = np.zeros(n, plan.feats.dtype)
-        hits[plan.order] = hits_s
-        wsum[plan.order] = wsum_s
+        wsum = np.zeros(n, np_dtype)
+        nk.reduce_stats(entry_hits, entry_wsum, plan.splat_start, plan.splat_entries, plan.order,
+                        hits, wsum)
         ctx.plan = plan
         ctx.entry_hits = entry_hits
         ctx.settings = settings
@@ -116,7 +114,7 @@ class _NumbaComposite(torch.autograd.Function):
         plan: _Plan = ctx.plan
         settings: RasterSettings = ctx.settings
         n, n_feat, width, height = ctx.shape
-        np_dtype = plan.feats.dtype
+        np_dtype = plan.tab.dtype
         dt = np_dtype.type
         if grad_feat is None:
             gf = np.zeros((height, width, n_feat), np_dtype)
@@ -127,16 +125,13 @@ class _NumbaComposite(torch.autograd.Function):
         else:
             gt = np.ascontiguousarray(grad_trans.detach().numpy(), dtype=np_dtype)
         n_entries = plan.entry_splat.shape[0]
-        entry_grads = np.zeros((n_entries, nk.N_GEOM_GRADS + n_feat), np_dtype)
-        nk.backward_tiles(plan.params, plan.boxes, plan.feats, plan.tile_start, plan.entry_splat,
+        entry_grads = np.empty((n_entries, nk.N_GEOM_GRADS + n_feat), np_dtype)  # all written
+        nk.backward_tiles(plan.tab, plan.feats, plan.tile_start, plan.entry_splat,
                           plan.tile_order, width, height, plan.n_tiles_x, dt(settings.alpha_max),
                           dt(settings.alpha_min), plan.out_trans, plan.out_last, ctx.entry_hits,
                           gf, gt, entry_grads)
-        m = plan.order.shape[0]
-        sorted_grads = np.empty((m, nk.N_GEOM_GRADS + n_feat), np_dtype)
-        nk.sum_entries(entry_grads, plan.splat_start, plan.splat_entries, sorted_grads)
-        full = np.zeros((n, nk.N_GEOM_GRADS + n_feat), np_dtype)
-        full[plan.order] = sorted_grads
+        full = np.zeros((n, nk.N_GEOM_GRADS + n_feat), np_dtype)  # culled splats keep 0
+        nk.sum_entries(entry_grads, plan.splat_start, plan.splat_entries, plan.order, full)
         g = torch.from_numpy(full)
         need = ctx.needs_input_grad
         g_means = g[:, 0:2] if need[0] else None

@@ -38,8 +38,12 @@ from numba.extending import overload
 TILE_W = 8  # pixels: one tile row is one AVX2 vector of float32
 TILE_H = 32  # pixels
 TILE_PIXELS = TILE_W * TILE_H
-N_PARAMS = 6  # columns of the per-splat parameter table, see PARAM_* below
-PARAM_U, PARAM_V, PARAM_S, PARAM_CUT2, PARAM_OPACITY, PARAM_RADIUS = range(N_PARAMS)
+SLOT = TILE_PIXELS + 24  # stride of the per-pixel slots of a tile state: 1120 bytes, so that no two
+# slots sit a multiple of 4 KiB apart (4K aliasing between loads and stores stalled the loops)
+# The per-splat table, one 64-byte row per splat so that a tile reads one cache line per entry:
+# centre u, v; s = 1 / (2 r^2); cut2 = (cutoff r)^2; opacity; r; colour and depth; box rows y0, y1.
+T_U, T_V, T_S, T_CUT2, T_O, T_R, T_F0, T_Y0, T_Y1 = 0, 1, 2, 3, 4, 5, 6, 10, 11
+N_TAB = 16
 N_GEOM_GRADS = 4  # d/du, d/dv, d/dr2d, d/dopacity; feature gradients follow
 N_BASE = 4  # feature channels fused into the splat loops (colour, depth); always present
 
@@ -85,11 +89,12 @@ def _gauss_exp_impl(x):  # pragma: no cover - compiled
 
 
 @njit(parallel=True, **_OPTS)
-def cull_and_box(means2d, radii2d, opacities, depths, width, height, near, cutoff, alpha_min,
-                 min_radius, params, boxes, visible):  # pragma: no cover - compiled
+def cull_and_box(means2d, radii2d, opacities, depths, feats, width, height, near, cutoff,
+                 alpha_min, min_radius, tab, boxes, visible):  # pragma: no cover - compiled
     """Per splat: visibility, the pixel box [x0, x1] x [y0, y1] where it can reach alpha >= alpha_min
-    inside the cutoff, and the parameter table (u, v, 1 / (2 r^2), (cutoff r)^2, opacity, r)."""
+    inside the cutoff, and its table row (see T_*)."""
     n = means2d.shape[0]
+    log_amin = math.log(alpha_min)
     for i in prange(n):
         u = means2d[i, 0]
         v = means2d[i, 1]
@@ -104,16 +109,12 @@ def cull_and_box(means2d, radii2d, opacities, depths, width, height, near, cutof
         if ok:
             # alpha >= alpha_min needs |d|^2 <= 2 r^2 log(o / alpha_min): a tighter box for faint
             # splats; the per-pixel tests stay the exact criterion, the box only has to contain them.
-            k2 = min(cutoff * cutoff, 2.0 * math.log(o / alpha_min))
+            k2 = min(cutoff * cutoff, 2.0 * (math.log(o) - log_amin))
             reach = r * math.sqrt(k2) * (1.0 + 1e-5) + 1e-5
-            x0 = math.ceil(min(max(u - reach - 0.5, -1.0), width + 1.0))
-            x1 = math.floor(min(max(u + reach - 0.5, -1.0), width + 1.0))
-            y0 = math.ceil(min(max(v - reach - 0.5, -1.0), height + 1.0))
-            y1 = math.floor(min(max(v + reach - 0.5, -1.0), height + 1.0))
-            x0 = max(x0, 0)
-            y0 = max(y0, 0)
-            x1 = min(x1, width - 1)
-            y1 = min(y1, height - 1)
+            x0 = max(math.ceil(min(max(u - reach - 0.5, -1.0), width + 1.0)), 0)
+            x1 = min(math.floor(min(max(u + reach - 0.5, -1.0), width + 1.0)), width - 1)
+            y0 = max(math.ceil(min(max(v - reach - 0.5, -1.0), height + 1.0)), 0)
+            y1 = min(math.floor(min(max(v + reach - 0.5, -1.0), height + 1.0)), height - 1)
             ok = x0 <= x1 and y0 <= y1
         visible[i] = ok
         boxes[i, 0] = x0
@@ -121,12 +122,18 @@ def cull_and_box(means2d, radii2d, opacities, depths, width, height, near, cutof
         boxes[i, 2] = y0
         boxes[i, 3] = y1
         cr = cutoff * r
-        params[i, PARAM_U] = u
-        params[i, PARAM_V] = v
-        params[i, PARAM_S] = 1.0 / (2.0 * r * r) if ok else 0.0
-        params[i, PARAM_CUT2] = cr * cr
-        params[i, PARAM_OPACITY] = o
-        params[i, PARAM_RADIUS] = r
+        tab[i, T_U] = u
+        tab[i, T_V] = v
+        tab[i, T_S] = 1.0 / (2.0 * r * r) if ok else 0.0
+        tab[i, T_CUT2] = cr * cr
+        tab[i, T_O] = o
+        tab[i, T_R] = r
+        for f in range(N_BASE):
+            tab[i, T_F0 + f] = feats[i, f]
+        tab[i, T_Y0] = y0
+        tab[i, T_Y1] = y1
+        for c in range(T_Y1 + 1, N_TAB):
+            tab[i, c] = 0.0
 
 
 @njit(**_OPTS)
@@ -150,45 +157,57 @@ def radix_argsort(keys):  # pragma: no cover - compiled
     return idx
 
 
-@njit(**_OPTS)
-def bin_tiles(boxes, n_tiles_x, n_tiles_y):  # pragma: no cover - compiled
+@njit(parallel=True, **_OPTS)
+def bin_tiles(boxes, n_tiles_x, n_tiles_y, n_chunks):  # pragma: no cover - compiled
     """Entries grouped by tile, in splat (= depth) order inside a tile.
 
     Returns tile_start [T + 1], entry_splat [E] (splat of each entry), splat_start [M + 1] and
-    splat_entries [E] (the entries of each splat, tile by tile, for the gradient sums)."""
+    splat_entries [E] (the entries of each splat, tile by tile, for the gradient sums). Splats are
+    counted and placed in ``n_chunks`` contiguous chunks in parallel; the result does not depend
+    on ``n_chunks``."""
     m = boxes.shape[0]
     n_tiles = n_tiles_x * n_tiles_y
-    counts = np.zeros(n_tiles + 1, np.int64)
-    splat_start = np.zeros(m + 1, np.int64)
-    for i in range(m):
-        tx0 = boxes[i, 0] // TILE_W
-        tx1 = boxes[i, 1] // TILE_W
-        ty0 = boxes[i, 2] // TILE_H
-        ty1 = boxes[i, 3] // TILE_H
-        for ty in range(ty0, ty1 + 1):
-            for tx in range(tx0, tx1 + 1):
-                counts[ty * n_tiles_x + tx + 1] += 1
-        splat_start[i + 1] = splat_start[i] + (tx1 - tx0 + 1) * (ty1 - ty0 + 1)
+    n_chunks = max(1, min(n_chunks, m))
+    chunk = (m + n_chunks - 1) // n_chunks
+    counts = np.zeros((n_chunks, n_tiles), np.int64)
+    per_splat = np.zeros(m + 1, np.int64)
+    for c in prange(n_chunks):
+        for i in range(c * chunk, min(m, (c + 1) * chunk)):
+            tx0 = boxes[i, 0] // TILE_W
+            tx1 = boxes[i, 1] // TILE_W
+            ty0 = boxes[i, 2] // TILE_H
+            ty1 = boxes[i, 3] // TILE_H
+            for ty in range(ty0, ty1 + 1):
+                for tx in range(tx0, tx1 + 1):
+                    counts[c, ty * n_tiles_x + tx] += 1
+            per_splat[i + 1] = (tx1 - tx0 + 1) * (ty1 - ty0 + 1)
+    tile_start = np.zeros(n_tiles + 1, np.int64)
+    offsets = np.empty((n_chunks, n_tiles), np.int64)  # where chunk c starts writing in tile t
+    total = 0
     for t in range(n_tiles):
-        counts[t + 1] += counts[t]
-    tile_start = counts.copy()
-    n_entries = tile_start[n_tiles]
-    entry_splat = np.empty(n_entries, np.int32)
-    splat_entries = np.empty(n_entries, np.int64)
-    for i in range(m):
-        tx0 = boxes[i, 0] // TILE_W
-        tx1 = boxes[i, 1] // TILE_W
-        ty0 = boxes[i, 2] // TILE_H
-        ty1 = boxes[i, 3] // TILE_H
-        j = splat_start[i]
-        for ty in range(ty0, ty1 + 1):
-            for tx in range(tx0, tx1 + 1):
-                t = ty * n_tiles_x + tx
-                e = counts[t]
-                counts[t] = e + 1
-                entry_splat[e] = i
-                splat_entries[j] = e
-                j += 1
+        tile_start[t] = total
+        for c in range(n_chunks):
+            offsets[c, t] = total
+            total += counts[c, t]
+    tile_start[n_tiles] = total
+    splat_start = np.cumsum(per_splat)
+    entry_splat = np.empty(total, np.int32)
+    splat_entries = np.empty(total, np.int64)
+    for c in prange(n_chunks):
+        for i in range(c * chunk, min(m, (c + 1) * chunk)):
+            tx0 = boxes[i, 0] // TILE_W
+            tx1 = boxes[i, 1] // TILE_W
+            ty0 = boxes[i, 2] // TILE_H
+            ty1 = boxes[i, 3] // TILE_H
+            j = splat_start[i]
+            for ty in range(ty0, ty1 + 1):
+                for tx in range(tx0, tx1 + 1):
+                    t = ty * n_tiles_x + tx
+                    e = offsets[c, t]
+                    offsets[c, t] = e + 1
+                    entry_splat[e] = i
+                    splat_entries[j] = e
+                    j += 1
     return tile_start, entry_splat, splat_start, splat_entries
 
 
@@ -206,28 +225,29 @@ def interleaved_tiles(n_tiles, n_threads):  # pragma: no cover - compiled
 
 
 @njit(parallel=True, **_OPTS)
-def gather_sorted(order, params, boxes, feats):  # pragma: no cover - compiled
-    """Rows ``order`` of the parameter table, boxes and features (front-to-back copies)."""
+def gather_sorted(order, tab, boxes, feats, with_feats):  # pragma: no cover - compiled
+    """Rows ``order`` of the table, the boxes and (if ``with_feats``) the features."""
     m = order.shape[0]
-    p_out = np.empty((m, params.shape[1]), params.dtype)
+    t_out = np.empty((m, N_TAB), tab.dtype)
     b_out = np.empty((m, 4), boxes.dtype)
-    f_out = np.empty((m, feats.shape[1]), feats.dtype)
+    f_out = np.empty((m if with_feats else 0, feats.shape[1]), feats.dtype)
     for j in prange(m):
         i = order[j]
-        for c in range(params.shape[1]):
-            p_out[j, c] = params[i, c]
+        for c in range(N_TAB):
+            t_out[j, c] = tab[i, c]
         for c in range(4):
             b_out[j, c] = boxes[i, c]
-        for c in range(feats.shape[1]):
-            f_out[j, c] = feats[i, c]
-    return p_out, b_out, f_out
+        if with_feats:
+            for c in range(feats.shape[1]):
+                f_out[j, c] = feats[i, c]
+    return t_out, b_out, f_out
 
 
 # ----------------------------------------------------------------------------------------------
 # Per-splat loops over one contiguous run of tile pixels [q0, q0 + nq)
 #
-# A tile's per-pixel state is one flat array of slots of TILE_PIXELS values each (the slot numbers
-# below), so that every access is st[slot * TILE_PIXELS + q]: LLVM then proves the accesses of one
+# A tile's per-pixel state is one flat array of slots of SLOT >= TILE_PIXELS values each (the slot
+# numbers below), so that every access is st[slot * SLOT + q]: LLVM then proves the accesses of one
 # loop independent (constant distances of at least a vector) and needs no runtime alias checks.
 # ----------------------------------------------------------------------------------------------
 
@@ -242,7 +262,7 @@ N_BWD_SLOTS = S_D + 1
 
 @njit(fastmath=_REASSOC, inline="always", **_OPTS)
 def _at(slot, q):  # pragma: no cover - compiled
-    return np.uint64(slot * TILE_PIXELS) + q
+    return np.uint64(slot * SLOT) + q
 
 
 @njit(fastmath=_REASSOC, inline="always", **_OPTS)
@@ -291,26 +311,13 @@ def _forward_splat(st, q0, nq, u, v, s, cut2, o, alpha_max, alpha_min, t_min, k,
     return n_hit, w_sum
 
 
-@njit(**_OPTS)
-def _live_rows(st, row_live):  # pragma: no cover - compiled
-    """row_live[r] = whether tile row r still has an unfinished pixel; returns the live row count."""
-    n = 0
-    for r in range(TILE_H):
-        live = False
-        for c in range(TILE_W):
-            live |= st[S_TRANS * TILE_PIXELS + r * TILE_W + c] > 0.0
-        row_live[r] = live
-        n += live
-    return n
-
-
 @njit(fastmath=_REASSOC, **_OPTS)
 def _accumulate(sem, st, q0, nq, feats, i):  # pragma: no cover - compiled
     """sem[f] += weight * feats[i, N_BASE + f] over the run, for the semantic channels."""
     b = np.uint64(q0)
     for f in range(feats.shape[1] - N_BASE):
         fv = feats[i, N_BASE + f]
-        base = np.uint64(f * TILE_PIXELS) + b
+        base = np.uint64(f * SLOT) + b
         for j in range(nq):
             sem[base + np.uint64(j)] += st[_at(S_WEIGHT, b + np.uint64(j))] * fv
 
@@ -410,7 +417,7 @@ def _backward_splat(st, q0, nq, u, v, s, cut2, o, alpha_max, alpha_min, k, f0, f
 def _backward_features(sem, sem_grad, st, q0, nq, fv, f):  # pragma: no cover - compiled
     """Semantic channel f: dL/df_i (returned), its dL/dalpha share (into S_D), blend ``sem``."""
     b = np.uint64(q0)
-    base = np.uint64(f * TILE_PIXELS) + b
+    base = np.uint64(f * SLOT) + b
     g_sum = st.dtype.type(0.0)
     for j in range(nq):
         q = b + np.uint64(j)
@@ -455,40 +462,48 @@ def _backward_geometry(st, q0, nq, u, v, o):  # pragma: no cover - compiled
 @njit(**_OPTS)
 def _tile_state(n_slots, dtype_like):  # pragma: no cover - compiled
     """A zeroed tile state with the pixel-centre coordinates of q (relative to the tile corner)."""
-    st = np.zeros(n_slots * TILE_PIXELS, dtype_like.dtype)
+    st = np.zeros(n_slots * SLOT, dtype_like.dtype)
     for q in range(TILE_PIXELS):
-        st[S_XQ * TILE_PIXELS + q] = (q % TILE_W) + 0.5
-        st[S_YQ * TILE_PIXELS + q] = (q // TILE_W) + 0.5
+        st[S_XQ * SLOT + q] = (q % TILE_W) + 0.5
+        st[S_YQ * SLOT + q] = (q // TILE_W) + 0.5
     return st
 
 
 @njit(inline="always", **_OPTS)
-def _run(boxes, i, oy, row_ok):  # pragma: no cover - compiled
-    """(q0, nq) of splat i's rows inside the tile at row oy, trimmed to rows where ``row_ok`` and
-    padded to an even number of rows; nq = 0 when no row is left."""
-    r0 = max(boxes[i, 2] - oy, 0)
-    r1 = min(boxes[i, 3] - oy, TILE_H - 1)
-    while r0 <= r1 and not row_ok[r0]:
+def _run(tab, i, oy, row_key, key_min):  # pragma: no cover - compiled
+    """(q0, nq) of splat i's rows inside the tile at row oy, trimmed to rows r with
+    row_key[r] >= key_min; nq = 0 when no row is left."""
+    r0 = max(np.int64(tab[i, T_Y0]) - oy, 0)
+    r1 = min(np.int64(tab[i, T_Y1]) - oy, TILE_H - 1)
+    while r0 <= r1 and row_key[r0] < key_min:
         r0 += 1
-    while r1 >= r0 and not row_ok[r1]:
+    while r1 >= r0 and row_key[r1] < key_min:
         r1 -= 1
     if r0 > r1:
         return 0, 0
-    if (r1 - r0) % 2 == 0:  # odd row count
-        if r1 < TILE_H - 1:
-            r1 += 1
-        else:
-            r0 -= 1
     return r0 * TILE_W, (r1 - r0 + 1) * TILE_W
 
 
+@njit(**_OPTS)
+def _live_rows(st, row_live):  # pragma: no cover - compiled
+    """row_live[r] = 1 if tile row r still has an unfinished pixel, else 0; returns their count."""
+    n = 0
+    for r in range(TILE_H):
+        live = 0
+        for c in range(TILE_W):
+            live |= st[S_TRANS * SLOT + r * TILE_W + c] > 0.0
+        row_live[r] = live
+        n += live
+    return n
+
+
 @njit(parallel=True, **_OPTS)
-def forward_tiles(params, boxes, feats, tile_start, entry_splat, tile_order, width, height,
-                  n_tiles_x, alpha_max, alpha_min, t_min,
-                  out_feat, out_trans, out_last, entry_hits, entry_wsum):  # pragma: no cover
-    """Composite every tile front to back; fills the images and per-entry statistics."""
-    n_feat = feats.shape[1]
-    n_sem = n_feat - N_BASE
+def forward_tiles(tab, feats, tile_start, entry_splat, tile_order, width, height, n_tiles_x,
+                  alpha_max, alpha_min, t_min, out_feat, out_trans, out_last, entry_hits,
+                  entry_wsum):  # pragma: no cover - compiled
+    """Composite every tile front to back; fills the images and per-entry statistics.
+    ``feats`` (sorted) is read only for semantic channels beyond the table's colour and depth."""
+    n_sem = out_feat.shape[2] - N_BASE
     n_tiles = tile_start.shape[0] - 1
     for it in prange(n_tiles):
         t = tile_order[it]
@@ -496,30 +511,29 @@ def forward_tiles(params, boxes, feats, tile_start, entry_splat, tile_order, wid
         oy = (t // n_tiles_x) * TILE_H
         nx = min(TILE_W, width - ox)
         ny = min(TILE_H, height - oy)
-        fox = params.dtype.type(ox)  # int - float would promote to float64
-        foy = params.dtype.type(oy)
-        st = _tile_state(N_FWD_SLOTS, feats)
-        sem = np.zeros(max(n_sem, 1) * TILE_PIXELS, feats.dtype)
+        fox = tab.dtype.type(ox)  # int - float would promote to float64
+        foy = tab.dtype.type(oy)
+        st = _tile_state(N_FWD_SLOTS, tab)
+        sem = np.zeros(max(n_sem, 1) * SLOT, tab.dtype)
         for q in range(TILE_PIXELS):
-            st[S_TRANS * TILE_PIXELS + q] = -1.0  # pixels outside the image start finished
-            st[S_LAST * TILE_PIXELS + q] = -1.0
+            st[S_TRANS * SLOT + q] = -1.0  # pixels outside the image start finished
+            st[S_LAST * SLOT + q] = -1.0
         for r in range(ny):
             for c in range(nx):
-                st[S_TRANS * TILE_PIXELS + r * TILE_W + c] = 1.0
-        row_live = np.zeros(TILE_H, np.bool_)
+                st[S_TRANS * SLOT + r * TILE_W + c] = 1.0
+        row_live = np.zeros(TILE_H, np.int64)
         _live_rows(st, row_live)
         e0 = tile_start[t]
         e1 = tile_start[t + 1]
         for k in range(e1 - e0):
             i = entry_splat[e0 + k]
-            q0, nq = _run(boxes, i, oy, row_live)
+            q0, nq = _run(tab, i, oy, row_live, 1)
             if nq == 0:
                 continue
-            hits, wsum = _forward_splat(st, q0, nq, params[i, PARAM_U] - fox,
-                                        params[i, PARAM_V] - foy, params[i, PARAM_S],
-                                        params[i, PARAM_CUT2], params[i, PARAM_OPACITY],
-                                        alpha_max, alpha_min, t_min, feats.dtype.type(k),
-                                        feats[i, 0], feats[i, 1], feats[i, 2], feats[i, 3])
+            hits, wsum = _forward_splat(st, q0, nq, tab[i, T_U] - fox, tab[i, T_V] - foy,
+                                        tab[i, T_S], tab[i, T_CUT2], tab[i, T_O], alpha_max,
+                                        alpha_min, t_min, tab.dtype.type(k), tab[i, T_F0],
+                                        tab[i, T_F0 + 1], tab[i, T_F0 + 2], tab[i, T_F0 + 3])
             if n_sem > 0 and hits > 0:
                 _accumulate(sem, st, q0, nq, feats, i)
             entry_hits[e0 + k] = np.int32(hits)
@@ -529,21 +543,20 @@ def forward_tiles(params, boxes, feats, tile_start, entry_splat, tile_order, wid
         for r in range(ny):
             for c in range(nx):
                 q = r * TILE_W + c
-                out_trans[oy + r, ox + c] = abs(st[S_TRANS * TILE_PIXELS + q])
-                out_last[oy + r, ox + c] = np.int32(st[S_LAST * TILE_PIXELS + q])
+                out_trans[oy + r, ox + c] = abs(st[S_TRANS * SLOT + q])
+                out_last[oy + r, ox + c] = np.int32(st[S_LAST * SLOT + q])
                 for f in range(N_BASE):
-                    out_feat[oy + r, ox + c, f] = st[(S_ACC + f) * TILE_PIXELS + q]
+                    out_feat[oy + r, ox + c, f] = st[(S_ACC + f) * SLOT + q]
                 for f in range(n_sem):
-                    out_feat[oy + r, ox + c, N_BASE + f] = sem[f * TILE_PIXELS + q]
+                    out_feat[oy + r, ox + c, N_BASE + f] = sem[f * SLOT + q]
 
 
 @njit(parallel=True, **_OPTS)
-def backward_tiles(params, boxes, feats, tile_start, entry_splat, tile_order, width, height,
-                   n_tiles_x, alpha_max, alpha_min, out_trans, out_last, entry_hits, grad_feat,
-                   grad_trans, entry_grads):  # pragma: no cover - compiled
+def backward_tiles(tab, feats, tile_start, entry_splat, tile_order, width, height, n_tiles_x,
+                   alpha_max, alpha_min, out_trans, out_last, entry_hits, grad_feat, grad_trans,
+                   entry_grads):  # pragma: no cover - compiled
     """Per-entry gradients [E, 4 + F]: d/du, d/dv, d/dr2d, d/dopacity, d/dfeatures."""
-    n_feat = feats.shape[1]
-    n_sem = n_feat - N_BASE
+    n_sem = grad_feat.shape[2] - N_BASE
     keep = n_sem > 0
     n_tiles = tile_start.shape[0] - 1
     for it in prange(n_tiles):
@@ -552,48 +565,47 @@ def backward_tiles(params, boxes, feats, tile_start, entry_splat, tile_order, wi
         oy = (t // n_tiles_x) * TILE_H
         nx = min(TILE_W, width - ox)
         ny = min(TILE_H, height - oy)
-        fox = params.dtype.type(ox)
-        foy = params.dtype.type(oy)
-        st = _tile_state(N_BWD_SLOTS, feats)
-        sem = np.zeros(max(n_sem, 1) * TILE_PIXELS, feats.dtype)
-        sem_grad = np.zeros(max(n_sem, 1) * TILE_PIXELS, feats.dtype)
+        fox = tab.dtype.type(ox)
+        foy = tab.dtype.type(oy)
+        st = _tile_state(N_BWD_SLOTS, tab)
+        sem = np.zeros(max(n_sem, 1) * SLOT, tab.dtype)
+        sem_grad = np.zeros(max(n_sem, 1) * SLOT, tab.dtype)
         for q in range(TILE_PIXELS):
-            st[S_TRANS * TILE_PIXELS + q] = 1.0
-            st[S_LAST * TILE_PIXELS + q] = -1.0
-        row_last = np.full(TILE_H, -1, np.int32)  # last contributing entry of each row
+            st[S_TRANS * SLOT + q] = 1.0
+            st[S_LAST * SLOT + q] = -1.0
+        row_last = np.full(TILE_H, -1, np.int64)  # last contributing entry of each row
         for r in range(ny):
             for c in range(nx):
                 q = r * TILE_W + c
                 tf = out_trans[oy + r, ox + c]
-                st[S_TRANS * TILE_PIXELS + q] = tf
+                st[S_TRANS * SLOT + q] = tf
                 lq = out_last[oy + r, ox + c]
-                st[S_LAST * TILE_PIXELS + q] = lq
+                st[S_LAST * SLOT + q] = lq
                 row_last[r] = max(row_last[r], lq)
-                st[S_GRAD_TT * TILE_PIXELS + q] = grad_trans[oy + r, ox + c] * tf
+                st[S_GRAD_TT * SLOT + q] = grad_trans[oy + r, ox + c] * tf
                 for f in range(N_BASE):
-                    st[(S_GRAD + f) * TILE_PIXELS + q] = grad_feat[oy + r, ox + c, f]
+                    st[(S_GRAD + f) * SLOT + q] = grad_feat[oy + r, ox + c, f]
                 for f in range(n_sem):
-                    sem_grad[f * TILE_PIXELS + q] = grad_feat[oy + r, ox + c, N_BASE + f]
-        k_max = row_last.max()
-        row_ok = np.zeros(TILE_H, np.bool_)
+                    sem_grad[f * SLOT + q] = grad_feat[oy + r, ox + c, N_BASE + f]
         e0 = tile_start[t]
-        for k in range(k_max, -1, -1):
+        for e in range(e0, tile_start[t + 1]):  # entries left out below get zero gradients
+            for c in range(entry_grads.shape[1]):
+                entry_grads[e, c] = 0.0
+        for k in range(row_last.max(), -1, -1):
             e = e0 + k
             if entry_hits[e] == 0:
                 continue
-            for r in range(TILE_H):
-                row_ok[r] = row_last[r] >= k
             i = entry_splat[e]
-            q0, nq = _run(boxes, i, oy, row_ok)
+            q0, nq = _run(tab, i, oy, row_last, k)
             if nq == 0:
                 continue
-            u = params[i, PARAM_U] - fox
-            v = params[i, PARAM_V] - foy
-            o = params[i, PARAM_OPACITY]
-            s = params[i, PARAM_S]
+            u = tab[i, T_U] - fox
+            v = tab[i, T_V] - foy
+            o = tab[i, T_O]
+            s = tab[i, T_S]
             sx, sy, sd, so, s0, s1, s2, s3 = _backward_splat(
-                st, q0, nq, u, v, s, params[i, PARAM_CUT2], o, alpha_max, alpha_min,
-                feats.dtype.type(k), feats[i, 0], feats[i, 1], feats[i, 2], feats[i, 3], keep)
+                st, q0, nq, u, v, s, tab[i, T_CUT2], o, alpha_max, alpha_min, tab.dtype.type(k),
+                tab[i, T_F0], tab[i, T_F0 + 1], tab[i, T_F0 + 2], tab[i, T_F0 + 3], keep)
             entry_grads[e, N_GEOM_GRADS + 0] = s0
             entry_grads[e, N_GEOM_GRADS + 1] = s1
             entry_grads[e, N_GEOM_GRADS + 2] = s2
@@ -606,27 +618,27 @@ def backward_tiles(params, boxes, feats, tile_start, entry_splat, tile_order, wi
             two_s = s + s
             entry_grads[e, 0] = two_s * sx  # d/du: dalpha/du = alpha 2 s (x - u)
             entry_grads[e, 1] = two_s * sy
-            entry_grads[e, 2] = sd * two_s / params[i, PARAM_RADIUS]  # alpha d2 / r^3
+            entry_grads[e, 2] = sd * two_s / tab[i, T_R]  # alpha d2 / r^3
             entry_grads[e, 3] = so  # dalpha/do = G
 
 
 @njit(parallel=True, **_OPTS)
-def sum_entries(entry_values, splat_start, splat_entries, out):  # pragma: no cover - compiled
-    """out[i] = sum of entry_values over splat i's entries, in tile order."""
+def sum_entries(entry_values, splat_start, splat_entries, order, out):  # pragma: no cover
+    """out[order[i]] = sum of entry_values over splat i's entries, in tile order."""
     m = splat_start.shape[0] - 1
     n_col = entry_values.shape[1]
     for i in prange(m):
-        for c in range(n_col):
-            out[i, c] = 0.0
+        row = order[i]
         for j in range(splat_start[i], splat_start[i + 1]):
             e = splat_entries[j]
             for c in range(n_col):
-                out[i, c] += entry_values[e, c]
+                out[row, c] += entry_values[e, c]
 
 
 @njit(parallel=True, **_OPTS)
-def reduce_stats(entry_hits, entry_wsum, splat_start, splat_entries, hits, wsum):  # pragma: no cover
-    """Per-splat pixel count and weight sum over its entries (in tile order)."""
+def reduce_stats(entry_hits, entry_wsum, splat_start, splat_entries, order, hits,
+                 wsum):  # pragma: no cover - compiled
+    """Per-splat pixel count and weight sum over its entries (in tile order), at row order[i]."""
     m = splat_start.shape[0] - 1
     for i in prange(m):
         h = 0
@@ -635,5 +647,5 @@ def reduce_stats(entry_hits, entry_wsum, splat_start, splat_entries, hits, wsum)
             e = splat_entries[j]
             h += entry_hits[e]
             w += entry_wsum[e]
-        hits[i] = h
-        wsum[i] = w
+        hits[order[i]] = h
+        wsum[order[i]] = w
