@@ -48,8 +48,10 @@ def test_wrong_type_fails_with_the_key(tmp_path):
 
 
 def test_bad_variant_fails_with_the_key(tmp_path):
-    out = _bad_config(tmp_path, {"variants": {"wide": {"agent": {"radius": "big"}}}})
-    assert "variant 'wide', key 'agent.radius'" in out
+    out = _bad_config(tmp_path, {"variants": {"wide": {"navigaton": {"classifier": "random"}}}})
+    assert "variant 'wide'" in out and "navigaton" in out
+    out = _bad_config(tmp_path, {"variants": {"bigger": {"world": {"scene": {"rooms": [6, 7]}}}}})
+    assert "variants.bigger" in out
 
 
 def test_finished_world_is_cached(tiny_world):
