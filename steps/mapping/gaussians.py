@@ -1,0 +1,114 @@
+"""The Semantic Gaussian parameter container and new Gaussians from pixels.
+
+All per-Gaussian parameters live in one packed tensor ``data`` [N, 8 + C] so that an optimisation
+step can gather the rows one view sees, differentiate them as a small leaf tensor and scatter the
+Adam update back (:mod:`steps.mapping.optim`). Columns:
+
+    0:3  means            world frame (habitat: +y up), metres
+    3:6  colours          RGB, used as given by the rasterizer (no activation), ~[0, 1]
+    6    log_radii        radius = exp(log_radii), metres (isotropic standard deviation)
+    7    logit_opacities  opacity = sigmoid(logit)
+    8:   semantic_logits  [C] class scores; softmax gives class probabilities, argmax the label
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import torch
+from torch import Tensor
+
+from ..raster import Camera, RasterSettings, RenderOutput, rasterize
+
+MEANS = slice(0, 3)
+COLOURS = slice(3, 6)
+LOG_RADII = 6
+LOGIT_OPACITIES = 7
+SEMANTIC_START = 8
+
+
+@dataclass
+class GaussianMap:
+    data: Tensor  # [N, 8 + C] packed parameters (see the module docstring)
+    frame_index: Tensor  # [N] int64, the observation-store frame each Gaussian was initialised from
+    num_classes: int
+
+    @staticmethod
+    def empty(num_classes: int, device: torch.device | str = "cpu") -> "GaussianMap":
+        return GaussianMap(torch.zeros((0, SEMANTIC_START + num_classes), device=device),
+                           torch.zeros(0, dtype=torch.long, device=device), num_classes)
+
+    def __len__(self) -> int:
+        return int(self.data.shape[0])
+
+    @property
+    def means(self) -> Tensor:  # [N, 3]
+        return self.data[:, MEANS]
+
+    @property
+    def colours(self) -> Tensor:  # [N, 3]
+        return self.data[:, COLOURS]
+
+    @property
+    def log_radii(self) -> Tensor:  # [N]
+        return self.data[:, LOG_RADII]
+
+    @property
+    def logit_opacities(self) -> Tensor:  # [N]
+        return self.data[:, LOGIT_OPACITIES]
+
+    @property
+    def semantic_logits(self) -> Tensor:  # [N, C]
+        return self.data[:, SEMANTIC_START:]
+
+    def labels(self) -> Tensor:  # [N] int64 in 0..C-1
+        return self.semantic_logits.argmax(dim=1)
+
+    def class_scores(self) -> Tensor:  # [N, C] softmax probabilities
+        return torch.softmax(self.semantic_logits, dim=1)
+
+    def append(self, rows: Tensor, frame_index: int) -> None:
+        self.data = torch.cat([self.data, rows.to(self.data)], dim=0)
+        self.frame_index = torch.cat([self.frame_index, torch.full((rows.shape[0],), frame_index,
+                                                                   dtype=torch.long, device=self.data.device)])
+
+
+def render_rows(rows: Tensor, camera: Camera, settings: RasterSettings, semantics: bool = True,
+                backend: str = "auto") -> RenderOutput:
+    """Render packed parameter rows [M, 8 + C] (differentiably when ``rows`` requires grad)."""
+    return rasterize(rows[:, MEANS], rows[:, LOG_RADII], rows[:, LOGIT_OPACITIES], rows[:, COLOURS],
+                     camera, rows[:, SEMANTIC_START:] if semantics else None, settings, backend)
+
+
+def pixels_to_gaussians(
+    rgb: Tensor,  # [H, W, 3] in [0, 1]
+    depth: Tensor,  # [H, W] metres
+    labels: Tensor,  # [H, W] int64 class ids
+    mask: Tensor,  # [H, W] bool, pixels that get a Gaussian
+    intrinsics: Tensor,  # [3, 3], pixels of this resolution
+    w2c: Tensor,  # [4, 4] OpenCV world-to-camera
+    num_classes: int,
+    init_opacity: float = 0.5,
+    init_label_logit: float = 3.0,
+    radius_scale: float = 1.0,
+) -> Tensor:
+    """New packed rows [M, 8 + C], one per mask pixel: the pixel centre back-projected to its depth,
+    the pixel's colour, radius = radius_scale * depth / f (f = mean focal length), the given
+    opacity and semantic logits ``init_label_logit`` on the pixel's class, 0 elsewhere."""
+    v, u = torch.nonzero(mask, as_tuple=True)
+    z = depth[v, u]
+    k = intrinsics.to(depth)
+    x = (u.to(depth) + 0.5 - k[0, 2]) / k[0, 0] * z
+    y = (v.to(depth) + 0.5 - k[1, 2]) / k[1, 1] * z
+    cam = torch.stack([x, y, z], dim=1)  # [M, 3]
+    c2w = torch.linalg.inv(w2c.to(torch.float64)).to(depth)
+    world = cam @ c2w[:3, :3].T + c2w[:3, 3]
+    focal = 0.5 * (k[0, 0] + k[1, 1])
+    rows = torch.zeros((z.shape[0], SEMANTIC_START + num_classes), dtype=depth.dtype, device=depth.device)
+    rows[:, MEANS] = world
+    rows[:, COLOURS] = rgb[v, u]
+    rows[:, LOG_RADII] = torch.log(radius_scale * z / focal)
+    rows[:, LOGIT_OPACITIES] = math.log(init_opacity / (1.0 - init_opacity))
+    rows[torch.arange(z.shape[0], device=depth.device), SEMANTIC_START + labels[v, u]] = init_label_logit
+    return rows

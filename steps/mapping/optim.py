@@ -1,0 +1,63 @@
+"""Adam on the rows of the packed parameter tensor that a step actually rendered.
+
+Each optimisation step renders one view: the rows it can see are gathered into a small leaf tensor,
+differentiated, and only the rows that touched a pixel (``n_pixels > 0``) get an Adam update, with
+per-row step counts for the bias correction ("selective" / sparse Adam as in gsplat). Rows out of
+view keep their moments, so the cost of a step is proportional to the Gaussians in view, not to
+the map. Learning rates are per column (per parameter kind).
+"""
+
+from __future__ import annotations
+
+import torch
+from torch import Tensor
+
+from .gaussians import COLOURS, LOG_RADII, LOGIT_OPACITIES, MEANS, SEMANTIC_START
+from .params import LearningRates
+
+
+def column_learning_rates(lr: LearningRates, num_classes: int, device=None) -> Tensor:
+    """[8 + C] learning rate of each packed column."""
+    out = torch.empty(SEMANTIC_START + num_classes, device=device)
+    out[MEANS] = lr.means
+    out[COLOURS] = lr.colours
+    out[LOG_RADII] = lr.log_radii
+    out[LOGIT_OPACITIES] = lr.logit_opacities
+    out[SEMANTIC_START:] = lr.semantic_logits
+    return out
+
+
+class SelectiveAdam:
+    def __init__(self, lr_columns: Tensor, eps: float = 1e-15, betas: tuple[float, float] = (0.9, 0.999)):
+        self.lr = lr_columns  # [D]
+        self.eps = eps
+        self.b1, self.b2 = betas
+        d = lr_columns.shape[0]
+        self.m = torch.zeros((0, d), device=lr_columns.device)  # [N, D]
+        self.v = torch.zeros((0, d), device=lr_columns.device)  # [N, D]
+        self.t = torch.zeros(0, dtype=torch.float32, device=lr_columns.device)  # [N] steps taken
+
+    def resize(self, n: int) -> None:
+        """Grow the state to ``n`` rows (new Gaussians start with zero moments)."""
+        extra = n - self.m.shape[0]
+        if extra > 0:
+            d = self.m.shape[1]
+            self.m = torch.cat([self.m, self.m.new_zeros((extra, d))])
+            self.v = torch.cat([self.v, self.v.new_zeros((extra, d))])
+            self.t = torch.cat([self.t, self.t.new_zeros(extra)])
+
+    @torch.no_grad()
+    def step(self, data: Tensor, rows: Tensor, grad: Tensor) -> None:
+        """Update ``data[rows]`` in place with gradients ``grad`` [len(rows), D]; ``rows`` unique."""
+        if rows.numel() == 0:
+            return
+        m = self.m[rows].mul_(self.b1).add_(grad, alpha=1 - self.b1)
+        v = self.v[rows].mul_(self.b2).addcmul_(grad, grad, value=1 - self.b2)
+        t = self.t[rows] + 1
+        bc1 = (1 - self.b1 ** t)[:, None]
+        bc2 = (1 - self.b2 ** t)[:, None]
+        update = self.lr * (m / bc1) / ((v / bc2).sqrt() + self.eps)
+        data[rows] -= update
+        self.m[rows] = m
+        self.v[rows] = v
+        self.t[rows] = t
