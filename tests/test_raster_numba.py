@@ -1,6 +1,7 @@
 """The Numba fast path against the PyTorch reference: values, every gradient, edge cases."""
 
 import numba
+import numpy as np
 import pytest
 import torch
 
@@ -251,17 +252,25 @@ def test_semantics_and_label_helpers():
 
 def test_memory_is_linear_in_entries_and_pixels():
     # The plan holds O(splats + tile entries + pixels) numbers, never splats x pixels.
-    from steps.raster.numba_backend import _plan
-    from steps.raster.projection import project
+    from steps.raster.numba_backend import build_plan, camera_vector
 
     scene = room_scene(20000, seed=1, ref_width=160)
     cam = pinhole_camera(160, 120)
-    st = RasterSettings()
-    splats = project(scene.means, scene.log_radii, scene.logit_opacities, scene.colours, None, cam,
-                     st)
-    plan = _plan(splats, 160, 120, st)
+    arrays = [t.detach().numpy() for t in (scene.means, scene.log_radii, scene.logit_opacities,
+                                            scene.colours)]
+    plan = build_plan(*arrays, np.zeros((20000, 0), np.float32), camera_vector(cam, torch.float32),
+                      160, 120, RasterSettings())
     n_entries = plan.entry_splat.shape[0]
     total = sum(a.size for a in vars(plan).values() if hasattr(a, "size"))
     assert total <= 20 * 20000 + 4 * n_entries + 4 * 160 * 120
-    assert n_entries <= 4 * 20000  # one- or two-pixel splats touch few 16 x 16 tiles
+    assert n_entries <= 4 * 20000  # one- or two-pixel splats touch few 8 x 32 tiles
     assert plan.tile_start.shape[0] == -(-160 // nk.TILE_W) * -(-120 // nk.TILE_H) + 1
+
+
+def test_camera_gradients_are_refused():
+    scene = random_scene(10, seed=0, width=16)
+    cam = pinhole_camera(16, 12)
+    cam = type(cam)(cam.intrinsics, cam.world_to_camera.clone().requires_grad_(), 16, 12)
+    with pytest.raises(ValueError, match="camera"):
+        rasterize(scene.means, scene.log_radii, scene.logit_opacities, scene.colours, cam,
+                  backend="numba")

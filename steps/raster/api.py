@@ -5,7 +5,7 @@ from __future__ import annotations
 import torch
 from torch import Tensor
 
-from .projection import COLOUR_SLICE, DEPTH_CHANNEL, SEMANTIC_START, Splats, project
+from .projection import COLOUR_SLICE, DEPTH_CHANNEL, SEMANTIC_START, project
 from .reference import composite_reference
 from .types import Backend, Camera, GaussianStats, RasterSettings, RenderOutput
 
@@ -33,17 +33,27 @@ def _numba_available() -> bool:
     return True
 
 
-def _composite(splats: Splats, width: int, height: int, settings: RasterSettings, backend: str
-               ) -> tuple[Tensor, Tensor, Tensor, Tensor, str]:
+def _render_one(means: Tensor, log_radii: Tensor, logit_opacities: Tensor, colours: Tensor,
+                semantic_logits: Tensor | None, camera: Camera, settings: RasterSettings,
+                backend: str) -> tuple[Tensor, Tensor, Tensor | None, Tensor | None, Tensor, str]:
+    """(features [H, W, 4 + C], transmittance, n_pixels, weight_sum, radii2d, backend used)."""
     if backend == "numba":
-        from .numba_backend import composite_numba
+        from .numba_backend import rasterize_numba
 
-        return (*composite_numba(splats, width, height, settings), "numba")
+        image, trans, n_pixels, weight_sum, radii2d = rasterize_numba(
+            means, log_radii, logit_opacities, colours, semantic_logits, camera, settings)
+        return image, trans, n_pixels, weight_sum, radii2d, "numba"
+    splats = project(means, log_radii, logit_opacities, colours, semantic_logits, camera, settings)
     if backend == "cuda":
         from .cuda import composite_cuda
 
-        return composite_cuda(splats, width, height, settings)
-    return (*composite_reference(splats, width, height, settings), "reference")
+        image, trans, n_pixels, weight_sum, used = composite_cuda(splats, camera.width,
+                                                                  camera.height, settings)
+    else:
+        image, trans, n_pixels, weight_sum = composite_reference(splats, camera.width,
+                                                                 camera.height, settings)
+        used = "reference"
+    return image, trans, n_pixels, weight_sum, splats.radii2d.detach(), used
 
 
 def _validate(means: Tensor, log_radii: Tensor, logit_opacities: Tensor, colours: Tensor,
@@ -85,14 +95,12 @@ def rasterize(
     outs = []
     for b in range(camera.batch_size):
         cam = camera.view(b)
-        splats = project(means, log_radii, logit_opacities, colours, semantic_logits, cam, settings)
-        image, trans, n_pixels, weight_sum, used = _composite(splats, cam.width, cam.height,
-                                                              settings, name)
+        image, trans, n_pixels, weight_sum, radii2d, used = _render_one(
+            means, log_radii, logit_opacities, colours, semantic_logits, cam, settings, name)
         stats = None
         if settings.with_stats:
-            radii2d = torch.where(n_pixels > 0, splats.radii2d.detach(),
-                                  torch.zeros_like(splats.radii2d))
-            stats = GaussianStats(radii2d, n_pixels.to(image.device), weight_sum.to(image.device))
+            stats = GaussianStats(torch.where(n_pixels > 0, radii2d, torch.zeros_like(radii2d)),
+                                  n_pixels, weight_sum)
         outs.append(RenderOutput(
             colour=image[..., COLOUR_SLICE],
             depth=image[..., DEPTH_CHANNEL],

@@ -1,4 +1,9 @@
-"""Autograd glue between PyTorch and the Numba kernels (CPU, float32 or float64)."""
+"""Autograd glue between PyTorch and the Numba kernels (CPU, float32 or float64).
+
+The whole render is one autograd function: projection, culling, sorting, binning and compositing
+run in Numba, and so does the backward, down to the raw parameters (means, log radii, logit
+opacities, colours, semantic logits). The camera is not differentiated on this backend.
+"""
 
 from __future__ import annotations
 
@@ -10,114 +15,145 @@ import torch
 from torch import Tensor
 
 from . import numba_kernels as nk
-from .projection import Splats
-from .types import RasterSettings
+from .types import Camera, RasterSettings
 
 
 @dataclass
 class _Plan:
     """Everything the backward needs from the forward (all NumPy, O(splats + entries + pixels))."""
 
-    order: np.ndarray  # [M] int, input index of the m-th splat front to back
+    order: np.ndarray  # [M] int, input index of the m-th visible splat front to back
     tab: np.ndarray  # [M, N_TAB] per-splat table in that order
     feats: np.ndarray  # [M, F] features in that order (empty unless there are semantic channels)
     tile_start: np.ndarray  # [T + 1]
     entry_splat: np.ndarray  # [E] int32
     splat_start: np.ndarray  # [M + 1]
-    splat_entries: np.ndarray  # [E]
+    entry_slot: np.ndarray  # [E], position of each entry in splat-major order
     tile_order: np.ndarray  # [T]
     n_tiles_x: int
     n_feat: int
-    out_trans: np.ndarray  # [H, W]
-    out_last: np.ndarray  # [H, W] int32
+    radii2d: np.ndarray  # [N] projected radii of all input Gaussians
 
 
 def _numpy(t: Tensor, dtype: torch.dtype) -> np.ndarray:
     return t.detach().to(dtype).contiguous().numpy()
 
 
-def _plan(splats: Splats, width: int, height: int, settings: RasterSettings) -> _Plan:
-    dtype = splats.features.dtype
-    means2d = _numpy(splats.means2d, dtype)
-    radii2d = _numpy(splats.radii2d, dtype)
-    opacities = _numpy(splats.opacities, dtype)
-    depths = _numpy(splats.depths, dtype)
-    feats = _numpy(splats.features, dtype)
-    n, n_feat = feats.shape
-    np_dtype = feats.dtype.type
-    tab = np.empty((n, nk.N_TAB), feats.dtype)
+def camera_vector(camera: Camera, dtype: torch.dtype) -> np.ndarray:
+    """[N_CAM]: K00, K01, K02, K11, K12 and the top three rows of world_to_camera."""
+    k = camera.intrinsics.detach().to(dtype)
+    e = camera.world_to_camera.detach().to(dtype)
+    return torch.cat([k[0, :3], k[1, 1:3], e[:3, :].reshape(-1)]).contiguous().numpy()
+
+
+def build_plan(means: np.ndarray, log_radii: np.ndarray, logits: np.ndarray,
+               colours: np.ndarray, sem_logits: np.ndarray, cam: np.ndarray, width: int,
+               height: int, settings: RasterSettings) -> _Plan:
+    """Project, cull, depth-sort and bin (all arrays of one dtype; sem_logits may be [N, 0])."""
+    n = means.shape[0]
+    n_sem = sem_logits.shape[1]
+    dt = means.dtype.type
+    tab = np.empty((n, nk.N_TAB), means.dtype)
     boxes = np.empty((n, 4), np.int32)
-    visible = np.empty(n, np.bool_)
+    visible = np.zeros(n, np.bool_)
+    depths = np.empty(n, means.dtype)
+    radii2d = np.zeros(n, means.dtype)
+    probs = np.empty((n, n_sem), means.dtype)
     if n > 0:
-        nk.cull_and_box(means2d, radii2d, opacities, depths, feats, width, height,
-                        np_dtype(settings.near), np_dtype(settings.cutoff_sigma),
-                        np_dtype(settings.alpha_min), np_dtype(settings.min_radius2d),
-                        tab, boxes, visible)
+        nk.project_and_cull(means, log_radii, logits, colours, sem_logits, cam, width, height,
+                            dt(settings.near), dt(settings.cutoff_sigma), dt(settings.alpha_min),
+                            dt(settings.min_radius2d), tab, boxes, visible, depths, radii2d, probs)
     vis = np.flatnonzero(visible)
-    if feats.dtype == np.float32:
+    threads = max(numba.get_num_threads(), 1)
+    if means.dtype == np.float32:
         # Positive float32 depths order like their bit patterns; ties keep the input order.
-        order = vis[nk.radix_argsort(np.ascontiguousarray(depths[vis]).view(np.uint32))]
+        order = vis[nk.radix_argsort(np.ascontiguousarray(depths[vis]).view(np.uint32), threads)]
     else:
         order = vis[np.argsort(depths[vis], kind="stable")]
+    feats = np.empty((n, 0), means.dtype)
+    if n_sem > 0:  # full features are needed only for the semantic channels
+        feats = np.concatenate([tab[:, nk.T_F0:nk.T_F0 + nk.N_BASE], probs], axis=1)
     n_tiles_x = -(-width // nk.TILE_W)
     n_tiles_y = -(-height // nk.TILE_H)
-    threads = max(numba.get_num_threads(), 1)
-    tab_s, boxes_s, feats_s = nk.gather_sorted(order, tab, boxes, feats, n_feat > nk.N_BASE)
-    tile_start, entry_splat, splat_start, splat_entries = nk.bin_tiles(boxes_s, n_tiles_x,
-                                                                       n_tiles_y, 4 * threads)
+    tab_s, boxes_s, feats_s = nk.gather_sorted(order, tab, boxes, feats, n_sem > 0)
+    tile_start, entry_splat, splat_start, entry_slot = nk.bin_tiles(boxes_s, n_tiles_x, n_tiles_y,
+                                                                    4 * threads)
     tile_order = nk.interleaved_tiles(n_tiles_x * n_tiles_y, threads)
-    return _Plan(order, tab_s, feats_s, tile_start, entry_splat, splat_start, splat_entries,
-                 tile_order, n_tiles_x, n_feat, np.empty((height, width), feats.dtype),
-                 np.empty((height, width), np.int32))
+    return _Plan(order, tab_s, feats_s, tile_start, entry_splat, splat_start, entry_slot,
+                 tile_order, n_tiles_x, nk.N_BASE + n_sem, radii2d)
 
 
-def composite_numba(splats: Splats, width: int, height: int, settings: RasterSettings
-                    ) -> tuple[Tensor, Tensor, Tensor, Tensor]:
-    """Same contract as :func:`steps.raster.reference.composite_reference`, on Numba kernels."""
-    return _NumbaComposite.apply(splats.means2d, splats.radii2d, splats.opacities, splats.depths,
-                                 splats.features, width, height, settings)
+def rasterize_numba(
+    means: Tensor,  # [N, 3]
+    log_radii: Tensor,  # [N] or [N, 1]
+    logit_opacities: Tensor,  # [N] or [N, 1]
+    colours: Tensor,  # [N, 3]
+    semantic_logits: Tensor | None,  # [N, C]
+    camera: Camera,  # unbatched
+    settings: RasterSettings,
+) -> tuple[Tensor, Tensor, Tensor, Tensor, Tensor]:
+    """Render one camera: (features [H, W, 4 + C], transmittance [H, W], n_pixels [N] int32,
+    weight_sum [N], radii2d [N]); the last three are detached statistics."""
+    if camera.intrinsics.requires_grad or camera.world_to_camera.requires_grad:
+        raise ValueError("the numba backend does not differentiate the camera; "
+                         "use backend='reference' for camera gradients")
+    if means.dtype not in (torch.float32, torch.float64):
+        raise TypeError(f"the numba backend renders float32 or float64, not {means.dtype}")
+    if semantic_logits is None:
+        semantic_logits = means.new_zeros(means.shape[0], 0)
+    return _NumbaRaster.apply(means, log_radii, logit_opacities, colours, semantic_logits,
+                              camera_vector(camera, means.dtype), camera.width, camera.height,
+                              settings)
 
 
-class _NumbaComposite(torch.autograd.Function):
+class _NumbaRaster(torch.autograd.Function):
     @staticmethod
-    def forward(ctx, means2d, radii2d, opacities, depths, features, width, height, settings):
-        plan = _plan(Splats(means2d, radii2d, opacities, depths, features), width, height,
-                     settings)
+    def forward(ctx, means, log_radii, logit_opacities, colours, semantic_logits, cam, width,
+                height, settings):
+        dtype = means.dtype
+        n = means.shape[0]
+        arrays = (_numpy(means, dtype), _numpy(log_radii, dtype).reshape(n),
+                  _numpy(logit_opacities, dtype).reshape(n), _numpy(colours, dtype),
+                  _numpy(semantic_logits, dtype))
+        plan = build_plan(*arrays, cam, width, height, settings)
         np_dtype = plan.tab.dtype
         dt = np_dtype.type
-        n, n_feat = features.shape
-        out_feat = np.zeros((height, width, n_feat), np_dtype)
+        out_feat = np.zeros((height, width, plan.n_feat), np_dtype)
+        out_trans = np.empty((height, width), np_dtype)
+        out_last = np.empty((height, width), np.int32)
         n_entries = plan.entry_splat.shape[0]
         entry_hits = np.zeros(n_entries, np.int32)
-        entry_wsum = np.zeros(n_entries, np_dtype)
-        nk.forward_tiles(plan.tab, plan.feats, plan.tile_start, plan.entry_splat, plan.tile_order,
-                         width, height, plan.n_tiles_x, dt(settings.alpha_max),
+        slot_hits = np.zeros(n_entries, np.int32)
+        slot_wsum = np.zeros(n_entries, np_dtype)
+        nk.forward_tiles(plan.tab, plan.feats, plan.tile_start, plan.entry_splat, plan.entry_slot,
+                         plan.tile_order, width, height, plan.n_tiles_x, dt(settings.alpha_max),
                          dt(settings.alpha_min), dt(settings.transmittance_min), out_feat,
-                         plan.out_trans, plan.out_last, entry_hits, entry_wsum)
+                         out_trans, out_last, entry_hits, slot_hits, slot_wsum)
         hits = np.zeros(n, np.int32)
         wsum = np.zeros(n, np_dtype)
-        nk.reduce_stats(entry_hits, entry_wsum, plan.splat_start, plan.splat_entries, plan.order,
-                        hits, wsum)
+        nk.sum_stats(slot_hits, slot_wsum, plan.splat_start, plan.order, hits, wsum)
         ctx.plan = plan
+        ctx.arrays = arrays
+        ctx.cam = cam
         ctx.entry_hits = entry_hits
+        ctx.out = (out_trans, out_last)
         ctx.settings = settings
-        ctx.shape = (n, n_feat, width, height)
-        ctx.device = features.device
-        hits_t = torch.from_numpy(hits)
-        wsum_t = torch.from_numpy(wsum)
-        ctx.mark_non_differentiable(hits_t, wsum_t)
-        return (torch.from_numpy(out_feat), torch.from_numpy(plan.out_trans.copy()), hits_t,
-                wsum_t)
+        ctx.size = (width, height)
+        ctx.shapes = (log_radii.shape, logit_opacities.shape)
+        stats = (torch.from_numpy(hits), torch.from_numpy(wsum), torch.from_numpy(plan.radii2d))
+        ctx.mark_non_differentiable(*stats)
+        return (torch.from_numpy(out_feat), torch.from_numpy(out_trans.copy()), *stats)
 
     @staticmethod
-    def backward(ctx, grad_feat, grad_trans, _grad_hits, _grad_wsum):
+    def backward(ctx, grad_feat, grad_trans, _g_hits, _g_wsum, _g_radii):
         plan: _Plan = ctx.plan
         settings: RasterSettings = ctx.settings
-        n, n_feat, width, height = ctx.shape
+        width, height = ctx.size
+        out_trans, out_last = ctx.out
         np_dtype = plan.tab.dtype
         dt = np_dtype.type
         if grad_feat is None:
-            gf = np.zeros((height, width, n_feat), np_dtype)
+            gf = np.zeros((height, width, plan.n_feat), np_dtype)
         else:
             gf = np.ascontiguousarray(grad_feat.detach().numpy(), dtype=np_dtype)
         if grad_trans is None:
@@ -125,17 +161,24 @@ class _NumbaComposite(torch.autograd.Function):
         else:
             gt = np.ascontiguousarray(grad_trans.detach().numpy(), dtype=np_dtype)
         n_entries = plan.entry_splat.shape[0]
-        entry_grads = np.empty((n_entries, nk.N_GEOM_GRADS + n_feat), np_dtype)  # all written
+        slot_grads = np.empty((n_entries, nk.N_GEOM_GRADS + plan.n_feat), np_dtype)  # all written
         nk.backward_tiles(plan.tab, plan.feats, plan.tile_start, plan.entry_splat,
-                          plan.tile_order, width, height, plan.n_tiles_x, dt(settings.alpha_max),
-                          dt(settings.alpha_min), plan.out_trans, plan.out_last, ctx.entry_hits,
-                          gf, gt, entry_grads)
-        full = np.zeros((n, nk.N_GEOM_GRADS + n_feat), np_dtype)  # culled splats keep 0
-        nk.sum_entries(entry_grads, plan.splat_start, plan.splat_entries, plan.order, full)
-        g = torch.from_numpy(full)
-        need = ctx.needs_input_grad
-        g_means = g[:, 0:2] if need[0] else None
-        g_radii = g[:, 2] if need[1] else None
-        g_opac = g[:, 3] if need[2] else None
-        g_feats = g[:, nk.N_GEOM_GRADS:] if need[4] else None
-        return g_means, g_radii, g_opac, None, g_feats, None, None, None
+                          plan.entry_slot, plan.tile_order, width, height, plan.n_tiles_x,
+                          dt(settings.alpha_max), dt(settings.alpha_min), out_trans, out_last,
+                          ctx.entry_hits, gf, gt, slot_grads)
+        means, log_radii, logits, colours, sem_logits = ctx.arrays
+        n = means.shape[0]
+        splat_grads = np.zeros((n, nk.N_GEOM_GRADS + plan.n_feat), np_dtype)  # culled keep 0
+        nk.sum_slots(slot_grads, plan.splat_start, plan.order, splat_grads)
+        g_means = np.empty_like(means)
+        g_lr = np.empty_like(log_radii)
+        g_lo = np.empty_like(logits)
+        g_col = np.empty_like(colours)
+        g_sem = np.empty_like(sem_logits)
+        if n > 0:
+            nk.project_backward(means, log_radii, logits, sem_logits, ctx.cam, dt(settings.near),
+                                splat_grads, g_means, g_lr, g_lo, g_col, g_sem)
+        shape_lr, shape_lo = ctx.shapes
+        return (torch.from_numpy(g_means), torch.from_numpy(g_lr).reshape(shape_lr),
+                torch.from_numpy(g_lo).reshape(shape_lo), torch.from_numpy(g_col),
+                torch.from_numpy(g_sem), None, None, None, None)

@@ -88,72 +88,184 @@ def _gauss_exp_impl(x):  # pragma: no cover - compiled
 # ----------------------------------------------------------------------------------------------
 
 
-@njit(parallel=True, **_OPTS)
-def cull_and_box(means2d, radii2d, opacities, depths, feats, width, height, near, cutoff,
-                 alpha_min, min_radius, tab, boxes, visible):  # pragma: no cover - compiled
-    """Per splat: visibility, the pixel box [x0, x1] x [y0, y1] where it can reach alpha >= alpha_min
-    inside the cutoff, and its table row (see T_*)."""
-    n = means2d.shape[0]
+_OPTS_IEEE = dict(cache=True, error_model="numpy", nogil=True)  # no fastmath: IEEE rounding
+
+
+@njit(**_OPTS_IEEE)
+def _cull_row(i, u, v, r, o, z, f0, f1, f2, f3, width, height, near, cutoff, alpha_min,
+              log_amin, min_radius, tab, boxes):  # pragma: no cover - compiled
+    """Visibility of splat i, its pixel box [x0, x1] x [y0, y1] where it can reach
+    alpha >= alpha_min inside the cutoff, and its table row (see T_*)."""
+    ok = (z > near) and (r >= min_radius) and (o >= alpha_min)
+    ok = ok and math.isfinite(u) and math.isfinite(v) and math.isfinite(r)
+    x0 = 0
+    x1 = -1
+    y0 = 0
+    y1 = -1
+    if ok:
+        # alpha >= alpha_min needs |d|^2 <= 2 r^2 log(o / alpha_min): a tighter box for faint
+        # splats; the per-pixel tests stay the exact criterion, the box only has to contain them.
+        k2 = min(cutoff * cutoff, 2.0 * (math.log(o) - log_amin))
+        reach = r * math.sqrt(k2) * (1.0 + 1e-5) + 1e-5
+        x0 = max(math.ceil(min(max(u - reach - 0.5, -1.0), width + 1.0)), 0)
+        x1 = min(math.floor(min(max(u + reach - 0.5, -1.0), width + 1.0)), width - 1)
+        y0 = max(math.ceil(min(max(v - reach - 0.5, -1.0), height + 1.0)), 0)
+        y1 = min(math.floor(min(max(v + reach - 0.5, -1.0), height + 1.0)), height - 1)
+        ok = x0 <= x1 and y0 <= y1
+    boxes[i, 0] = x0
+    boxes[i, 1] = x1
+    boxes[i, 2] = y0
+    boxes[i, 3] = y1
+    cr = cutoff * r
+    one = tab.dtype.type(1.0)
+    tab[i, T_U] = u
+    tab[i, T_V] = v
+    tab[i, T_S] = one / (r * r + r * r) if ok else 0.0
+    tab[i, T_CUT2] = cr * cr
+    tab[i, T_O] = o
+    tab[i, T_R] = r
+    tab[i, T_F0] = f0
+    tab[i, T_F0 + 1] = f1
+    tab[i, T_F0 + 2] = f2
+    tab[i, T_F0 + 3] = f3
+    tab[i, T_Y0] = y0
+    tab[i, T_Y1] = y1
+    for c in range(T_Y1 + 1, N_TAB):
+        tab[i, c] = 0.0
+    return ok
+
+
+# ----------------------------------------------------------------------------------------------
+# Projection (the operations and their order are those of steps.raster.projection)
+# ----------------------------------------------------------------------------------------------
+
+N_CAM = 17  # camera vector: K00, K01, K02, K11, K12, then the top 3 rows of world_to_camera
+
+
+@njit(inline="always", **_OPTS_IEEE)
+def _project_one(means, i, cam, near):  # pragma: no cover - compiled
+    """Camera point (p0, p1, z), safe depth z_safe and normalised coordinates of Gaussian i."""
+    x = means[i, 0]
+    y = means[i, 1]
+    zw = means[i, 2]
+    p0 = cam[5] * x + cam[6] * y + cam[7] * zw + cam[8]
+    p1 = cam[9] * x + cam[10] * y + cam[11] * zw + cam[12]
+    z = cam[13] * x + cam[14] * y + cam[15] * zw + cam[16]
+    zs = z if z > near else means.dtype.type(1.0)
+    return p0, p1, z, zs, p0 / zs, p1 / zs
+
+
+@njit(inline="always", **_OPTS_IEEE)
+def _softmax_into(logits, i, out):  # pragma: no cover - compiled
+    n_c = logits.shape[1]
+    if n_c == 0:
+        return
+    m = logits[i, 0]
+    for c in range(1, n_c):
+        m = max(m, logits[i, c])
+    total = logits.dtype.type(0.0)
+    for c in range(n_c):
+        ex = math.exp(logits[i, c] - m)
+        out[i, c] = ex
+        total += ex
+    for c in range(n_c):
+        out[i, c] = out[i, c] / total
+
+
+@njit(parallel=True, **_OPTS_IEEE)
+def project_and_cull(means, log_radii, logits, colours, sem_logits, cam, width, height, near,
+                     cutoff, alpha_min, min_radius, tab, boxes, visible, depths, radii2d,
+                     probs):  # pragma: no cover - compiled
+    """Project Gaussians (mu2d = K E mu / z, r2d = f r / z, o = sigmoid), softmax their class
+    logits into ``probs`` and fill the table, boxes, visibility, depths and radii2d."""
+    one = means.dtype.type(1.0)
+    focal = means.dtype.type(0.5) * (cam[0] + cam[3])
     log_amin = math.log(alpha_min)
-    for i in prange(n):
-        u = means2d[i, 0]
-        v = means2d[i, 1]
-        r = radii2d[i]
-        o = opacities[i]
-        ok = (depths[i] > near) and (r >= min_radius) and (o >= alpha_min)
-        ok = ok and math.isfinite(u) and math.isfinite(v) and math.isfinite(r)
-        x0 = 0
-        x1 = -1
-        y0 = 0
-        y1 = -1
-        if ok:
-            # alpha >= alpha_min needs |d|^2 <= 2 r^2 log(o / alpha_min): a tighter box for faint
-            # splats; the per-pixel tests stay the exact criterion, the box only has to contain them.
-            k2 = min(cutoff * cutoff, 2.0 * (math.log(o) - log_amin))
-            reach = r * math.sqrt(k2) * (1.0 + 1e-5) + 1e-5
-            x0 = max(math.ceil(min(max(u - reach - 0.5, -1.0), width + 1.0)), 0)
-            x1 = min(math.floor(min(max(u + reach - 0.5, -1.0), width + 1.0)), width - 1)
-            y0 = max(math.ceil(min(max(v - reach - 0.5, -1.0), height + 1.0)), 0)
-            y1 = min(math.floor(min(max(v + reach - 0.5, -1.0), height + 1.0)), height - 1)
-            ok = x0 <= x1 and y0 <= y1
-        visible[i] = ok
-        boxes[i, 0] = x0
-        boxes[i, 1] = x1
-        boxes[i, 2] = y0
-        boxes[i, 3] = y1
-        cr = cutoff * r
-        tab[i, T_U] = u
-        tab[i, T_V] = v
-        tab[i, T_S] = 1.0 / (2.0 * r * r) if ok else 0.0
-        tab[i, T_CUT2] = cr * cr
-        tab[i, T_O] = o
-        tab[i, T_R] = r
-        for f in range(N_BASE):
-            tab[i, T_F0 + f] = feats[i, f]
-        tab[i, T_Y0] = y0
-        tab[i, T_Y1] = y1
-        for c in range(T_Y1 + 1, N_TAB):
-            tab[i, c] = 0.0
+    for i in prange(means.shape[0]):
+        p0, p1, z, zs, xn, yn = _project_one(means, i, cam, near)
+        u = cam[0] * xn + cam[1] * yn + cam[2]
+        v = cam[3] * yn + cam[4]
+        r = focal * math.exp(log_radii[i]) / zs
+        o = one / (one + math.exp(-logits[i]))
+        depths[i] = z
+        radii2d[i] = r
+        _softmax_into(sem_logits, i, probs)
+        visible[i] = _cull_row(i, u, v, r, o, z, colours[i, 0], colours[i, 1], colours[i, 2], z,
+                               width, height, near, cutoff, alpha_min, log_amin, min_radius, tab,
+                               boxes)
 
 
-@njit(**_OPTS)
-def radix_argsort(keys):  # pragma: no cover - compiled
-    """Stable argsort of unsigned 32-bit keys (LSD radix sort, 11-bit digits)."""
+@njit(parallel=True, **_OPTS_IEEE)
+def project_backward(means, log_radii, logits, sem_logits, cam, near, grads, g_means, g_log_radii,
+                     g_logits, g_colours, g_sem):  # pragma: no cover - compiled
+    """Chain rule from the splat gradients (d/du, d/dv, d/dr2d, d/dopacity, d/dfeatures [N, 4 + F])
+    to the raw parameters; splats that drew nothing have zero gradients throughout."""
+    one = means.dtype.type(1.0)
+    focal = means.dtype.type(0.5) * (cam[0] + cam[3])
+    n_c = sem_logits.shape[1]
+    for i in prange(means.shape[0]):
+        gu = grads[i, 0]
+        gv = grads[i, 1]
+        gr = grads[i, 2]
+        go = grads[i, 3]
+        p0, p1, z, zs, xn, yn = _project_one(means, i, cam, near)
+        r2d = focal * math.exp(log_radii[i]) / zs
+        g_xn = gu * cam[0]
+        g_yn = gu * cam[1] + gv * cam[3]
+        g_zs = -(g_xn * xn + g_yn * yn + gr * r2d) / zs  # xn = p0 / zs, yn, r2d = f r / zs
+        g_p0 = g_xn / zs
+        g_p1 = g_yn / zs
+        g_z = grads[i, 4 + 3]  # the depth feature
+        if z > near:
+            g_z += g_zs
+        for c in range(3):  # p = E[:3, :3] mu + t
+            g_means[i, c] = cam[5 + c] * g_p0 + cam[9 + c] * g_p1 + cam[13 + c] * g_z
+        g_log_radii[i] = gr * r2d
+        o = one / (one + math.exp(-logits[i]))
+        g_logits[i] = go * o * (one - o)
+        for c in range(3):
+            g_colours[i, c] = grads[i, 4 + c]
+        if n_c > 0:
+            _softmax_into(sem_logits, i, g_sem)  # probabilities first, then in place:
+            dot = means.dtype.type(0.0)
+            for c in range(n_c):
+                dot += g_sem[i, c] * grads[i, 8 + c]
+            for c in range(n_c):
+                g_sem[i, c] = g_sem[i, c] * (grads[i, 8 + c] - dot)
+
+
+@njit(parallel=True, **_OPTS)
+def radix_argsort(keys, n_chunks):  # pragma: no cover - compiled
+    """Stable argsort of unsigned 32-bit keys: LSD radix sort, 11-bit digits, each pass counted and
+    scattered by ``n_chunks`` contiguous chunks in parallel (the result does not depend on it)."""
     n = keys.shape[0]
+    n_chunks = max(1, min(n_chunks, n))
+    chunk = (n + n_chunks - 1) // n_chunks
     idx = np.arange(n).astype(np.int32)
-    tmp = np.empty(n, np.int32)
-    count = np.empty(2049, np.int64)
+    key = keys.copy()
+    idx_tmp = np.empty(n, np.int32)
+    key_tmp = np.empty(n, keys.dtype)
+    counts = np.zeros((n_chunks, 2048), np.int64)
     for shift in (0, 11, 22):
-        count[:] = 0
-        for j in range(n):
-            count[((keys[idx[j]] >> shift) & 2047) + 1] += 1
+        counts[:] = 0
+        for c in prange(n_chunks):
+            for j in range(c * chunk, min(n, (c + 1) * chunk)):
+                counts[c, (key[j] >> shift) & 2047] += 1
+        total = 0
         for d in range(2048):
-            count[d + 1] += count[d]
-        for j in range(n):
-            d = (keys[idx[j]] >> shift) & 2047
-            tmp[count[d]] = idx[j]
-            count[d] += 1
-        idx, tmp = tmp, idx
+            for c in range(n_chunks):
+                cnt = counts[c, d]
+                counts[c, d] = total
+                total += cnt
+        for c in prange(n_chunks):
+            for j in range(c * chunk, min(n, (c + 1) * chunk)):
+                d = (key[j] >> shift) & 2047
+                pos = counts[c, d]
+                counts[c, d] = pos + 1
+                idx_tmp[pos] = idx[j]
+                key_tmp[pos] = key[j]
+        idx, idx_tmp = idx_tmp, idx
+        key, key_tmp = key_tmp, key
     return idx
 
 
@@ -162,7 +274,9 @@ def bin_tiles(boxes, n_tiles_x, n_tiles_y, n_chunks):  # pragma: no cover - comp
     """Entries grouped by tile, in splat (= depth) order inside a tile.
 
     Returns tile_start [T + 1], entry_splat [E] (splat of each entry), splat_start [M + 1] and
-    splat_entries [E] (the entries of each splat, tile by tile, for the gradient sums). Splats are
+    entry_slot [E]: where each entry's per-entry outputs go in splat-major order (splat i owns
+    slots splat_start[i] .. splat_start[i + 1] - 1, tile by tile), so that the per-splat sums read
+    contiguous memory. Splats are
     counted and placed in ``n_chunks`` contiguous chunks in parallel; the result does not depend
     on ``n_chunks``."""
     m = boxes.shape[0]
@@ -192,7 +306,7 @@ def bin_tiles(boxes, n_tiles_x, n_tiles_y, n_chunks):  # pragma: no cover - comp
     tile_start[n_tiles] = total
     splat_start = np.cumsum(per_splat)
     entry_splat = np.empty(total, np.int32)
-    splat_entries = np.empty(total, np.int64)
+    entry_slot = np.empty(total, np.int64)
     for c in prange(n_chunks):
         for i in range(c * chunk, min(m, (c + 1) * chunk)):
             tx0 = boxes[i, 0] // TILE_W
@@ -206,9 +320,9 @@ def bin_tiles(boxes, n_tiles_x, n_tiles_y, n_chunks):  # pragma: no cover - comp
                     e = offsets[c, t]
                     offsets[c, t] = e + 1
                     entry_splat[e] = i
-                    splat_entries[j] = e
+                    entry_slot[e] = j
                     j += 1
-    return tile_start, entry_splat, splat_start, splat_entries
+    return tile_start, entry_splat, splat_start, entry_slot
 
 
 @njit(**_OPTS)
@@ -498,10 +612,11 @@ def _live_rows(st, row_live):  # pragma: no cover - compiled
 
 
 @njit(parallel=True, **_OPTS)
-def forward_tiles(tab, feats, tile_start, entry_splat, tile_order, width, height, n_tiles_x,
-                  alpha_max, alpha_min, t_min, out_feat, out_trans, out_last, entry_hits,
-                  entry_wsum):  # pragma: no cover - compiled
-    """Composite every tile front to back; fills the images and per-entry statistics.
+def forward_tiles(tab, feats, tile_start, entry_splat, entry_slot, tile_order, width, height,
+                  n_tiles_x, alpha_max, alpha_min, t_min, out_feat, out_trans, out_last,
+                  entry_hits, slot_hits, slot_wsum):  # pragma: no cover - compiled
+    """Composite every tile front to back; fills the images and the per-entry statistics
+    (pixels reached, by entry and by slot; summed weight, by slot: unwritten ones stay 0).
     ``feats`` (sorted) is read only for semantic channels beyond the table's colour and depth."""
     n_sem = out_feat.shape[2] - N_BASE
     n_tiles = tile_start.shape[0] - 1
@@ -537,8 +652,10 @@ def forward_tiles(tab, feats, tile_start, entry_splat, tile_order, width, height
             if n_sem > 0 and hits > 0:
                 _accumulate(sem, st, q0, nq, feats, i)
             entry_hits[e0 + k] = np.int32(hits)
-            entry_wsum[e0 + k] = wsum
-            if (k & 7) == 7 and _live_rows(st, row_live) == 0:  # the tile is done
+            slot = entry_slot[e0 + k]
+            slot_hits[slot] = np.int32(hits)
+            slot_wsum[slot] = wsum
+            if (k & 15) == 15 and _live_rows(st, row_live) == 0:  # the tile is done
                 break
         for r in range(ny):
             for c in range(nx):
@@ -552,10 +669,10 @@ def forward_tiles(tab, feats, tile_start, entry_splat, tile_order, width, height
 
 
 @njit(parallel=True, **_OPTS)
-def backward_tiles(tab, feats, tile_start, entry_splat, tile_order, width, height, n_tiles_x,
-                   alpha_max, alpha_min, out_trans, out_last, entry_hits, grad_feat, grad_trans,
-                   entry_grads):  # pragma: no cover - compiled
-    """Per-entry gradients [E, 4 + F]: d/du, d/dv, d/dr2d, d/dopacity, d/dfeatures."""
+def backward_tiles(tab, feats, tile_start, entry_splat, entry_slot, tile_order, width, height,
+                   n_tiles_x, alpha_max, alpha_min, out_trans, out_last, entry_hits, grad_feat,
+                   grad_trans, slot_grads):  # pragma: no cover - compiled
+    """Per-entry gradients [E, 4 + F] by slot: d/du, d/dv, d/dr2d, d/dopacity, d/dfeatures."""
     n_sem = grad_feat.shape[2] - N_BASE
     keep = n_sem > 0
     n_tiles = tile_start.shape[0] - 1
@@ -589,8 +706,9 @@ def backward_tiles(tab, feats, tile_start, entry_splat, tile_order, width, heigh
                     sem_grad[f * SLOT + q] = grad_feat[oy + r, ox + c, N_BASE + f]
         e0 = tile_start[t]
         for e in range(e0, tile_start[t + 1]):  # entries left out below get zero gradients
-            for c in range(entry_grads.shape[1]):
-                entry_grads[e, c] = 0.0
+            slot = entry_slot[e]
+            for c in range(slot_grads.shape[1]):
+                slot_grads[slot, c] = 0.0
         for k in range(row_last.max(), -1, -1):
             e = e0 + k
             if entry_hits[e] == 0:
@@ -606,46 +724,44 @@ def backward_tiles(tab, feats, tile_start, entry_splat, tile_order, width, heigh
             sx, sy, sd, so, s0, s1, s2, s3 = _backward_splat(
                 st, q0, nq, u, v, s, tab[i, T_CUT2], o, alpha_max, alpha_min, tab.dtype.type(k),
                 tab[i, T_F0], tab[i, T_F0 + 1], tab[i, T_F0 + 2], tab[i, T_F0 + 3], keep)
-            entry_grads[e, N_GEOM_GRADS + 0] = s0
-            entry_grads[e, N_GEOM_GRADS + 1] = s1
-            entry_grads[e, N_GEOM_GRADS + 2] = s2
-            entry_grads[e, N_GEOM_GRADS + 3] = s3
+            slot = entry_slot[e]
+            slot_grads[slot, N_GEOM_GRADS + 0] = s0
+            slot_grads[slot, N_GEOM_GRADS + 1] = s1
+            slot_grads[slot, N_GEOM_GRADS + 2] = s2
+            slot_grads[slot, N_GEOM_GRADS + 3] = s3
             if keep:
                 for f in range(n_sem):
-                    entry_grads[e, N_GEOM_GRADS + N_BASE + f] = _backward_features(
+                    slot_grads[slot, N_GEOM_GRADS + N_BASE + f] = _backward_features(
                         sem, sem_grad, st, q0, nq, feats[i, N_BASE + f], f)
                 sx, sy, sd, so = _backward_geometry(st, q0, nq, u, v, o)
             two_s = s + s
-            entry_grads[e, 0] = two_s * sx  # d/du: dalpha/du = alpha 2 s (x - u)
-            entry_grads[e, 1] = two_s * sy
-            entry_grads[e, 2] = sd * two_s / tab[i, T_R]  # alpha d2 / r^3
-            entry_grads[e, 3] = so  # dalpha/do = G
+            slot_grads[slot, 0] = two_s * sx  # d/du: dalpha/du = alpha 2 s (x - u)
+            slot_grads[slot, 1] = two_s * sy
+            slot_grads[slot, 2] = sd * two_s / tab[i, T_R]  # alpha d2 / r^3
+            slot_grads[slot, 3] = so  # dalpha/do = G
 
 
 @njit(parallel=True, **_OPTS)
-def sum_entries(entry_values, splat_start, splat_entries, order, out):  # pragma: no cover
-    """out[order[i]] = sum of entry_values over splat i's entries, in tile order."""
+def sum_slots(slot_values, splat_start, order, out):  # pragma: no cover - compiled
+    """out[order[i]] = sum of splat i's slots (its entries, tile by tile)."""
     m = splat_start.shape[0] - 1
-    n_col = entry_values.shape[1]
+    n_col = slot_values.shape[1]
     for i in prange(m):
         row = order[i]
         for j in range(splat_start[i], splat_start[i + 1]):
-            e = splat_entries[j]
             for c in range(n_col):
-                out[row, c] += entry_values[e, c]
+                out[row, c] += slot_values[j, c]
 
 
 @njit(parallel=True, **_OPTS)
-def reduce_stats(entry_hits, entry_wsum, splat_start, splat_entries, order, hits,
-                 wsum):  # pragma: no cover - compiled
-    """Per-splat pixel count and weight sum over its entries (in tile order), at row order[i]."""
+def sum_stats(slot_hits, slot_wsum, splat_start, order, hits, wsum):  # pragma: no cover
+    """Per-splat pixel count and weight sum (tile by tile), at row order[i]."""
     m = splat_start.shape[0] - 1
     for i in prange(m):
         h = 0
         w = 0.0
         for j in range(splat_start[i], splat_start[i + 1]):
-            e = splat_entries[j]
-            h += entry_hits[e]
-            w += entry_wsum[e]
+            h += slot_hits[j]
+            w += slot_wsum[j]
         hits[order[i]] = h
         wsum[order[i]] = w

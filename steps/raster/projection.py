@@ -48,14 +48,18 @@ def project(
     n = means.shape[0]
     k = camera.intrinsics.to(means)
     e = camera.world_to_camera.to(means)
-    p = means @ e[:3, :3].T + e[:3, 3]  # [N, 3]
-    z = p[:, 2]
+    # Written out per component, in the operation order of the Numba kernel, so that both round
+    # identically (a matmul would not): the backends then see bitwise equal splats.
+    x, y, z_w = means[:, 0], means[:, 1], means[:, 2]
+    p0 = e[0, 0] * x + e[0, 1] * y + e[0, 2] * z_w + e[0, 3]
+    p1 = e[1, 0] * x + e[1, 1] * y + e[1, 2] * z_w + e[1, 3]
+    z = e[2, 0] * x + e[2, 1] * y + e[2, 2] * z_w + e[2, 3]
     in_front = z > settings.near
     z_safe = torch.where(in_front, z, torch.ones_like(z))  # keeps gradients finite for culled ones
-    x = p[:, 0] / z_safe
-    y = p[:, 1] / z_safe
-    u = k[0, 0] * x + k[0, 1] * y + k[0, 2]
-    v = k[1, 1] * y + k[1, 2]
+    xn = p0 / z_safe
+    yn = p1 / z_safe
+    u = k[0, 0] * xn + k[0, 1] * yn + k[0, 2]
+    v = k[1, 1] * yn + k[1, 2]
     focal = 0.5 * (k[0, 0] + k[1, 1])
     radii2d = focal * torch.exp(log_radii.reshape(n)) / z_safe
     opacities = torch.sigmoid(logit_opacities.reshape(n))
