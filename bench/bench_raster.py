@@ -124,7 +124,8 @@ def main() -> None:
     skip = {s.strip() for s in args.skip_reference.split(",") if s.strip()}
     rows = []
     print(f"OMP_WAIT_POLICY={os.environ.get('OMP_WAIT_POLICY')}  classes={args.classes}  "
-          f"repeats={args.repeats}")
+          f"repeats={args.repeats}  cores={os.cpu_count()}  load average at start="
+          f"{' '.join(f'{x:.2f}' for x in os.getloadavg())}")
     header = (f"{'gaussians':>9} {'res':>8} {'backend':>9} {'fwd ms':>8} {'f+b ms':>8} "
               f"{'peak MiB':>8} {'ref/numba fwd':>13} {'ref/numba f+b':>13}")
     print(header)
@@ -146,6 +147,9 @@ def main() -> None:
                     ratio_b = f"{r['fwd_bwd_ms'] / point['numba']['fwd_bwd_ms']:.1f}x"
                 print(f"{n:>9} {res:>8} {backend:>9} {r['fwd_ms']:>8.1f} {r['fwd_bwd_ms']:>8.1f} "
                       f"{r['peak_mib']:>8.1f} {ratio_f:>13} {ratio_b:>13}", flush=True)
+    print(f"load average at end={' '.join(f'{x:.2f}' for x in os.getloadavg())} "
+          f"(threads: numba {rows[-1]['threads'] if rows else '?'}, "
+          f"torch {rows[-1]['torch_threads'] if rows else '?'})")
     if args.json:
         args.json.write_text(json.dumps(rows, indent=1))
 

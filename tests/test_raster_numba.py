@@ -1,11 +1,13 @@
 """The Numba fast path against the PyTorch reference: values, every gradient, edge cases."""
 
+import math
+
 import numba
 import numpy as np
 import pytest
 import torch
 
-from steps.raster import RasterSettings, label_image, rasterize, scalar_label_image
+from steps.raster import Camera, RasterSettings, label_image, rasterize, scalar_label_image
 from steps.raster import numba_kernels as nk
 from steps.raster.scenes import GaussianScene, pinhole_camera, random_scene, room_scene
 
@@ -83,6 +85,23 @@ def test_random_scenes_match_reference(seed, n, width, height, classes):
 
 def test_room_scene_matches_reference():
     compare_backends(room_scene(3000, n_classes=4, seed=0, ref_width=80), pinhole_camera(80, 60))
+
+
+def test_rotated_skewed_camera_matches_reference():
+    # A general pose and intrinsics with fx != fy and skew: both backends project the same way.
+    a, b = 0.3, -0.2
+    rx = torch.tensor([[1, 0, 0], [0, math.cos(a), -math.sin(a)], [0, math.sin(a), math.cos(a)]])
+    ry = torch.tensor([[math.cos(b), 0, math.sin(b)], [0, 1, 0], [-math.sin(b), 0, math.cos(b)]])
+    e = torch.eye(4)
+    e[:3, :3] = rx @ ry
+    e[:3, 3] = torch.tensor([0.1, -0.3, 0.4])
+    k = torch.tensor([[42.0, 1.5, 19.0], [0.0, 36.0, 16.5], [0.0, 0.0, 1.0]])
+    cam = Camera(k, e, 40, 30)
+    scene = random_scene(600, n_classes=2, seed=11, width=40)
+    world = torch.linalg.inv(e)  # place the frustum-sampled Gaussians in front of this camera
+    means = scene.means @ world[:3, :3].T + world[:3, 3]
+    compare_backends(GaussianScene(means, scene.log_radii, scene.logit_opacities, scene.colours,
+                                   scene.semantic_logits), cam)
 
 
 def test_equal_depth_grid_matches_reference():

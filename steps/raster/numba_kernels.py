@@ -38,6 +38,8 @@ from numba.extending import overload
 TILE_W = 8  # pixels: one tile row is one AVX2 vector of float32
 TILE_H = 32  # pixels
 TILE_PIXELS = TILE_W * TILE_H
+TILE_W_BITS = TILE_W.bit_length() - 1  # tile sizes are powers of two
+TILE_H_BITS = TILE_H.bit_length() - 1
 SLOT = TILE_PIXELS + 24  # stride of the per-pixel slots of a tile state: 1120 bytes, so that no two
 # slots sit a multiple of 4 KiB apart (4K aliasing between loads and stores stalled the loops)
 # The per-splat table, one 64-byte row per splat so that a tile reads one cache line per entry:
@@ -105,7 +107,9 @@ def _cull_row(i, u, v, r, o, z, f0, f1, f2, f3, width, height, near, cutoff, alp
     if ok:
         # alpha >= alpha_min needs |d|^2 <= 2 r^2 log(o / alpha_min): a tighter box for faint
         # splats; the per-pixel tests stay the exact criterion, the box only has to contain them.
-        k2 = min(cutoff * cutoff, 2.0 * (math.log(o) - log_amin))
+        k2 = cutoff * cutoff
+        if o < alpha_min * math.exp(0.5 * k2):  # (one exp per splat is cheaper than a log)
+            k2 = 2.0 * (math.log(o) - log_amin)
         reach = r * math.sqrt(k2) * (1.0 + 1e-5) + 1e-5
         x0 = max(math.ceil(min(max(u - reach - 0.5, -1.0), width + 1.0)), 0)
         x1 = min(math.floor(min(max(u + reach - 0.5, -1.0), width + 1.0)), width - 1)
@@ -287,10 +291,10 @@ def bin_tiles(boxes, n_tiles_x, n_tiles_y, n_chunks):  # pragma: no cover - comp
     per_splat = np.zeros(m + 1, np.int64)
     for c in prange(n_chunks):
         for i in range(c * chunk, min(m, (c + 1) * chunk)):
-            tx0 = boxes[i, 0] // TILE_W
-            tx1 = boxes[i, 1] // TILE_W
-            ty0 = boxes[i, 2] // TILE_H
-            ty1 = boxes[i, 3] // TILE_H
+            tx0 = boxes[i, 0] >> TILE_W_BITS  # boxes are non-negative: shifts, not floor division
+            tx1 = boxes[i, 1] >> TILE_W_BITS
+            ty0 = boxes[i, 2] >> TILE_H_BITS
+            ty1 = boxes[i, 3] >> TILE_H_BITS
             for ty in range(ty0, ty1 + 1):
                 for tx in range(tx0, tx1 + 1):
                     counts[c, ty * n_tiles_x + tx] += 1
@@ -309,10 +313,10 @@ def bin_tiles(boxes, n_tiles_x, n_tiles_y, n_chunks):  # pragma: no cover - comp
     entry_slot = np.empty(total, np.int64)
     for c in prange(n_chunks):
         for i in range(c * chunk, min(m, (c + 1) * chunk)):
-            tx0 = boxes[i, 0] // TILE_W
-            tx1 = boxes[i, 1] // TILE_W
-            ty0 = boxes[i, 2] // TILE_H
-            ty1 = boxes[i, 3] // TILE_H
+            tx0 = boxes[i, 0] >> TILE_W_BITS  # boxes are non-negative: shifts, not floor division
+            tx1 = boxes[i, 1] >> TILE_W_BITS
+            ty0 = boxes[i, 2] >> TILE_H_BITS
+            ty1 = boxes[i, 3] >> TILE_H_BITS
             j = splat_start[i]
             for ty in range(ty0, ty1 + 1):
                 for tx in range(tx0, tx1 + 1):
@@ -340,13 +344,20 @@ def interleaved_tiles(n_tiles, n_threads):  # pragma: no cover - compiled
 
 @njit(parallel=True, **_OPTS)
 def gather_sorted(order, tab, boxes, feats, with_feats):  # pragma: no cover - compiled
-    """Rows ``order`` of the table, the boxes and (if ``with_feats``) the features."""
+    """Rows ``order`` of the table, the boxes and (if ``with_feats``) the features. Done as a
+    scatter through the inverse permutation: sequential reads, random writes (which do not stall
+    the way random reads do)."""
     m = order.shape[0]
     t_out = np.empty((m, N_TAB), tab.dtype)
     b_out = np.empty((m, 4), boxes.dtype)
     f_out = np.empty((m if with_feats else 0, feats.shape[1]), feats.dtype)
+    where = np.full(tab.shape[0], -1, np.int64)
     for j in prange(m):
-        i = order[j]
+        where[order[j]] = j
+    for i in prange(tab.shape[0]):
+        j = where[i]
+        if j < 0:
+            continue
         for c in range(N_TAB):
             t_out[j, c] = tab[i, c]
         for c in range(4):
