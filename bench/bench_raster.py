@@ -2,15 +2,18 @@
 """Benchmark of steps.raster: forward and forward+backward milliseconds and peak memory of the
 Numba fast path and the PyTorch reference, measured in the same run (not a test).
 
-Every (Gaussians, resolution, backend) point runs in a fresh child process (so that peak memory is
-that of one render) on the synthetic room of ``steps.raster.scenes.room_scene``, radii 0.5-2 px at
-320x240. Times are medians over ``--repeats`` runs after one warm-up; forward runs with autograd
-recording, forward+backward includes ``loss.backward()``. Peak memory is the growth of the
-resident set (VmHWM after resetting it) during one forward+backward.
+Every (Gaussians, resolution, backend) point runs in a fresh child process on the synthetic room
+of ``steps.raster.scenes.room_scene``, radii 0.5-2 px at 320x240. Times are medians (and minima) over
+``--repeats`` runs after one warm-up; ratios compare medians; forward runs with autograd recording, forward+backward
+includes ``loss.backward()``. Peak memory is the largest growth of the resident set (VmHWM)
+while rendering, above what the process held with the scene built and the kernels loaded.
 
     python bench/bench_raster.py                       # the full grid
     python bench/bench_raster.py -n 200000 -r 320x240  # one point
-    python bench/bench_raster.py --skip-reference 500000@640x480
+    python bench/bench_raster.py --skip-reference 500000@640x480 --wait-quiet 120
+
+On a shared machine other processes distort the times; ``--wait-quiet S`` waits up to S seconds
+before each point until the other processes use less than 10% of the CPUs (and says so).
 """
 
 from __future__ import annotations
@@ -33,6 +36,27 @@ ROOT = Path(__file__).resolve().parents[1]
 
 def _vm_kib(field: str) -> int:
     return int(re.search(rf"{field}:\s+(\d+)", Path("/proc/self/status").read_text()).group(1))
+
+
+def _busy_fraction(seconds: float = 2.0) -> float:
+    """Share of all CPUs busy over ``seconds`` (from /proc/stat; this process sleeps meanwhile)."""
+    def sample():
+        v = [int(x) for x in Path("/proc/stat").read_text().split("\n")[0].split()[1:]]
+        idle = v[3] + v[4]
+        return sum(v) - idle, sum(v)
+    b0, t0 = sample()
+    time.sleep(seconds)
+    b1, t1 = sample()
+    return (b1 - b0) / max(t1 - t0, 1)
+
+
+def wait_quiet(timeout: float) -> str:
+    """Wait until the machine is idle (< 10% busy), at most ``timeout`` seconds."""
+    deadline = time.monotonic() + timeout
+    busy = _busy_fraction()
+    while busy >= 0.10 and time.monotonic() < deadline:
+        busy = _busy_fraction()
+    return f"{100 * busy:.0f}%"
 
 
 def child(spec: dict) -> dict:
@@ -68,8 +92,18 @@ def child(spec: dict) -> dict:
         loss.backward()
         return out
 
-    out = step()  # warm-up (loads / compiles kernels)
+    # Load / compile the kernels on a tiny scene first, so that peak memory is that of rendering.
+    tiny = room_scene(64, n_classes=spec["classes"], seed=1)
+    rasterize(tiny.means, tiny.log_radii, tiny.logit_opacities, tiny.colours, camera,
+              tiny.semantic_logits if spec["classes"] else None, settings, backend=spec["backend"])
+    import gc
+
+    gc.collect()
+    base = _vm_kib("VmRSS")
+    Path("/proc/self/clear_refs").write_text("5")  # reset the peak (VmHWM)
+    out = step()  # warm-up
     coverage = float(out.silhouette.mean())
+    del out
     fwd, both = [], []
     for _ in range(spec["repeats"]):
         t0 = time.perf_counter()
@@ -79,14 +113,6 @@ def child(spec: dict) -> dict:
         t0 = time.perf_counter()
         step()
         both.append(time.perf_counter() - t0)
-    for p in (scene.means, scene.log_radii, scene.logit_opacities, scene.colours):
-        p.grad = None
-    import gc
-
-    gc.collect()
-    base = _vm_kib("VmRSS")
-    Path("/proc/self/clear_refs").write_text("5")
-    step()
     peak = _vm_kib("VmHWM") - base
     return {"fwd_ms": 1e3 * statistics.median(fwd), "fwd_bwd_ms": 1e3 * statistics.median(both),
             "fwd_min_ms": 1e3 * min(fwd), "fwd_bwd_min_ms": 1e3 * min(both),
@@ -113,6 +139,10 @@ def main() -> None:
                     help="comma-separated N@WxH points where the reference is not run")
     ap.add_argument("--classes", type=int, default=0, help="semantic classes C")
     ap.add_argument("--repeats", type=int, default=5)
+    ap.add_argument("--reference-repeats", type=int, help="repeats for the reference (default: "
+                    "--repeats); it is slow at the large sizes")
+    ap.add_argument("--wait-quiet", type=float, default=0.0, metavar="S",
+                    help="before each point wait up to S s for other processes to go idle")
     ap.add_argument("--threads", type=int, default=0, help="0: Numba's and torch's defaults")
     ap.add_argument("--json", type=Path, help="also write the results here")
     ap.add_argument("--child", help=argparse.SUPPRESS)
@@ -127,7 +157,8 @@ def main() -> None:
           f"repeats={args.repeats}  cores={os.cpu_count()}  load average at start="
           f"{' '.join(f'{x:.2f}' for x in os.getloadavg())}")
     header = (f"{'gaussians':>9} {'res':>8} {'backend':>9} {'fwd ms':>8} {'f+b ms':>8} "
-              f"{'peak MiB':>8} {'ref/numba fwd':>13} {'ref/numba f+b':>13}")
+              f"{'fwd min':>8} {'f+b min':>8} {'peak MiB':>8} {'ref/numba fwd':>13} "
+              f"{'ref/numba f+b':>13} {'busy':>5}")
     print(header)
     for n in [int(x) for x in args.gaussians.split(",")]:
         for res in args.resolutions.split(","):
@@ -136,9 +167,14 @@ def main() -> None:
             for backend in args.backends.split(","):
                 if backend == "reference" and f"{n}@{w}x{h}" in skip:
                     continue
+                repeats = args.repeats
+                if backend == "reference" and args.reference_repeats:
+                    repeats = args.reference_repeats
                 spec = {"n": n, "width": w, "height": h, "backend": backend,
-                        "classes": args.classes, "repeats": args.repeats, "threads": args.threads}
+                        "classes": args.classes, "repeats": repeats, "threads": args.threads}
+                busy = wait_quiet(args.wait_quiet) if args.wait_quiet > 0 else ""
                 r = run_point(spec)
+                r["busy_before"] = busy
                 point[backend] = r
                 rows.append({**spec, **r})
                 ratio_f = ratio_b = ""
@@ -146,7 +182,8 @@ def main() -> None:
                     ratio_f = f"{r['fwd_ms'] / point['numba']['fwd_ms']:.1f}x"
                     ratio_b = f"{r['fwd_bwd_ms'] / point['numba']['fwd_bwd_ms']:.1f}x"
                 print(f"{n:>9} {res:>8} {backend:>9} {r['fwd_ms']:>8.1f} {r['fwd_bwd_ms']:>8.1f} "
-                      f"{r['peak_mib']:>8.1f} {ratio_f:>13} {ratio_b:>13}", flush=True)
+                      f"{r['fwd_min_ms']:>8.1f} {r['fwd_bwd_min_ms']:>8.1f} {r['peak_mib']:>8.1f} "
+                      f"{ratio_f:>13} {ratio_b:>13} {busy:>5}", flush=True)
     print(f"load average at end={' '.join(f'{x:.2f}' for x in os.getloadavg())} "
           f"(threads: numba {rows[-1]['threads'] if rows else '?'}, "
           f"torch {rows[-1]['torch_threads'] if rows else '?'})")

@@ -679,6 +679,12 @@ def forward_tiles(tab, feats, tile_start, entry_splat, entry_slot, tile_order, w
                     out_feat[oy + r, ox + c, N_BASE + f] = sem[f * SLOT + q]
 
 
+@njit(inline="always", **_OPTS)
+def _zero_slot(slot_grads, slot):  # pragma: no cover - compiled
+    for c in range(slot_grads.shape[1]):
+        slot_grads[slot, c] = 0.0
+
+
 @njit(parallel=True, **_OPTS)
 def backward_tiles(tab, feats, tile_start, entry_splat, entry_slot, tile_order, width, height,
                    n_tiles_x, alpha_max, alpha_min, out_trans, out_last, entry_hits, grad_feat,
@@ -716,17 +722,18 @@ def backward_tiles(tab, feats, tile_start, entry_splat, entry_slot, tile_order, 
                 for f in range(n_sem):
                     sem_grad[f * SLOT + q] = grad_feat[oy + r, ox + c, N_BASE + f]
         e0 = tile_start[t]
-        for e in range(e0, tile_start[t + 1]):  # entries left out below get zero gradients
-            slot = entry_slot[e]
-            for c in range(slot_grads.shape[1]):
-                slot_grads[slot, c] = 0.0
-        for k in range(row_last.max(), -1, -1):
+        k_max = row_last.max()
+        for e in range(e0 + k_max + 1, tile_start[t + 1]):  # behind every pixel's last splat
+            _zero_slot(slot_grads, entry_slot[e])
+        for k in range(k_max, -1, -1):
             e = e0 + k
             if entry_hits[e] == 0:
+                _zero_slot(slot_grads, entry_slot[e])
                 continue
             i = entry_splat[e]
             q0, nq = _run(tab, i, oy, row_last, k)
             if nq == 0:
+                _zero_slot(slot_grads, entry_slot[e])
                 continue
             u = tab[i, T_U] - fox
             v = tab[i, T_V] - foy
