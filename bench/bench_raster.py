@@ -3,10 +3,11 @@
 Numba fast path and the PyTorch reference, measured in the same run (not a test).
 
 Every (Gaussians, resolution, backend) point runs in a fresh child process on the synthetic room
-of ``steps.raster.scenes.room_scene``, radii 0.5-2 px at 320x240. Times are medians (and minima) over
-``--repeats`` runs after one warm-up; ratios compare medians; forward runs with autograd recording, forward+backward
-includes ``loss.backward()``. Peak memory is the largest growth of the resident set (VmHWM)
-while rendering, above what the process held with the scene built and the kernels loaded.
+of ``steps.raster.scenes.room_scene``, radii 0.5-2 px at 320x240. Times are medians (and minima)
+over ``--repeats`` runs after one warm-up, ratios compare medians; forward runs with autograd
+recording, forward+backward includes ``loss.backward()``. Peak memory is the largest growth of
+the resident set (VmHWM) while rendering, above what the process held with the scene built and
+the kernels loaded.
 
     python bench/bench_raster.py                       # the full grid
     python bench/bench_raster.py -n 200000 -r 320x240  # one point
