@@ -69,13 +69,18 @@ def test_downsampling_and_split():
     assert block_centre(img, 4)[1, 0] == img[6, 2]
     frames = {i: _plane_frame(i)[0] for i in range(10)}
     k = _plane_frame()[1]
-    keys, held, coverage = split_frames(frames, 4, 1, 0.9, k)
-    assert held == [2, 6] and coverage[2] == pytest.approx(1.0)  # same pose: fully covered
+    keys, held, info = split_frames(frames, 4, 1, 0.9, k)
+    assert held == [2, 6] and info[2] == {"valid": 1.0, "coverage": 1.0}  # same pose: fully covered
     assert keys == [0, 1, 3, 4, 5, 7, 8, 9]
     # a candidate looking the other way sees nothing the training frames see: it trains instead
     frames[2] = _plane_frame(2, yaw=math.pi)[0]
-    keys, held, coverage = split_frames(frames, 4, 2, 0.9, k)
-    assert held == [6] and coverage[2] == 0.0 and keys == [0, 2, 4, 7, 9]
+    keys, held, info = split_frames(frames, 4, 2, 0.9, k)
+    assert held == [6] and info[2]["coverage"] == 0.0 and keys == [0, 2, 4, 7, 9]
+    # a candidate facing a wall nearer than the sensor's range trains; a frame with no valid depth is no keyframe
+    frames[6].valid[:20] = False
+    frames[9].valid[:] = False
+    keys, held, info = split_frames(frames, 4, 1, 0.9, k, min_valid_fraction=0.05, holdout_min_valid=0.5)
+    assert held == [] and info[6]["valid"] == pytest.approx(12 / 32) and 6 in keys and 9 not in keys
 
 
 # ----------------------------------------------------------------------------- densification
@@ -186,6 +191,23 @@ def test_selective_adam_matches_torch_adam_on_rows_it_updates():
     frozen = ours.clone()
     adam.step(ours, torch.tensor([1, 4]), torch.ones(2, 4))
     assert torch.equal(ours[[0, 2, 3, 5]], frozen[[0, 2, 3, 5]])  # rows not in view do not move
+
+
+def test_selective_adam_numba_and_torch_paths_agree():
+    torch.manual_seed(0)
+    lr = torch.rand(15)
+    a, b = SelectiveAdam(lr), SelectiveAdam(lr)
+    a.resize(100)
+    b.resize(100)
+    x = torch.randn(100, 15)
+    y = x.clone()
+    for step in range(4):
+        rows = torch.randperm(100)[:40 + step]
+        grad = torch.randn(len(rows), 15)
+        a.step(x, rows, grad)  # CPU float32: the Numba kernel
+        b.step_torch(y, rows, grad)
+    torch.testing.assert_close(x, y, atol=1e-4, rtol=1e-4)  # float64 vs float32 arithmetic
+    torch.testing.assert_close(a.t, b.t)
 
 
 def test_rows_in_view_is_a_superset_of_the_drawn():
@@ -309,3 +331,18 @@ def test_cli_writes_nothing_when_the_optimisation_diverges(tmp_path):
     assert len(loaded) > 0 and (loaded.labels == 1).float().mean() > 0.9  # every pixel is a "chair"
     assert len(read_ply(out / "g.ply").means) == len(loaded)
     assert mapping_main(args[:-1] + ["--mapping-json", '{"nonsense": 1}']) == 2
+
+
+@pytest.mark.skipif(not torch.cuda.is_available(), reason="needs CUDA")
+def test_the_same_code_runs_on_cuda(tmp_path):
+    obs = tmp_path / "obs.h5"
+    _synthetic_store(obs)
+    scene = tmp_path / "S.scene.json"
+    scene.write_text(json.dumps({"objects": [{"object_id": 1, "category": "chair"}]}))
+    small = {"downsample": 2, "iterations": 3, "first_iterations": 3, "final_iterations": 3, "holdout_every": 0,
+             "device": "cuda"}
+    args = ["--observations", str(obs), "--scene-json", str(scene), "--out-checkpoint", str(tmp_path / "g.pt"),
+            "--no-progress", "--mapping-json", json.dumps(small)]
+    assert mapping_main(args) == 0
+    loaded = load_checkpoint(tmp_path / "g.pt")
+    assert loaded.meta["stats"]["device"].startswith("cuda") and len(loaded) > 0

@@ -139,20 +139,30 @@ def view_coverage(frame: FrameData, others: list[FrameData], intrinsics: Tensor,
 
 
 def split_frames(frames: dict[int, FrameData], holdout_every: int, keyframe_every: int,
-                 min_coverage: float, intrinsics: Tensor) -> tuple[list[int], list[int], dict[int, float]]:
-    """(keyframes, held-out frames, coverage of each held-out candidate).
+                 min_coverage: float, intrinsics: Tensor, min_valid_fraction: float = 0.0,
+                 holdout_min_valid: float = 0.0) -> tuple[list[int], list[int], dict[int, dict]]:
+    """(keyframes, held-out frames, {candidate: {"valid": share, "coverage": share}}).
 
-    Candidates are :func:`holdout_candidates`; one is held out only if the other (training) frames
-    see at least ``min_coverage`` of its valid-depth pixels (:func:`view_coverage`), otherwise it
-    trains (a view of a region no training frame sees measures coverage, not rendering). Every
-    ``keyframe_every``-th training frame (the first included) is a keyframe.
+    Candidates are :func:`holdout_candidates`. One is held out only if at least
+    ``holdout_min_valid`` of its pixels have valid depth (frames facing a wall nearer than the
+    sensor's minimum range show Gaussians as blobs wider than the image) and the other (training)
+    frames see at least ``min_coverage`` of those pixels (:func:`view_coverage`; a view of a region
+    no training frame saw measures exploration, not rendering); otherwise it trains. Every
+    ``keyframe_every``-th training frame (the first included) with at least ``min_valid_fraction``
+    valid depth pixels is a keyframe (a frame with no valid depth has nothing to fit).
     """
     order = sorted(frames)
-    candidates = set(holdout_candidates(len(order), holdout_every))
-    candidates = {order[i] for i in candidates}
+    candidates = {order[i] for i in holdout_candidates(len(order), holdout_every)}
     training = [frames[i] for i in order if i not in candidates]
-    coverage = {i: view_coverage(frames[i], training, intrinsics, seed=i) for i in sorted(candidates)}
-    held = [i for i in sorted(candidates) if coverage[i] >= min_coverage]
+    info: dict[int, dict] = {}
+    held = []
+    for i in sorted(candidates):
+        valid = float(frames[i].valid.float().mean())
+        coverage = view_coverage(frames[i], training, intrinsics, seed=i) if valid >= holdout_min_valid else float("nan")
+        info[i] = {"valid": round(valid, 4), "coverage": round(coverage, 4)}
+        if valid >= holdout_min_valid and coverage >= min_coverage:
+            held.append(i)
     held_set = set(held)
     train = [i for i in order if i not in held_set]
-    return train[::keyframe_every], held, coverage
+    keyframes = [i for i in train[::keyframe_every] if float(frames[i].valid.float().mean()) >= min_valid_fraction]
+    return keyframes, held, info

@@ -58,12 +58,14 @@ class LossWeights:
 
 @dataclass(frozen=True)
 class LearningRates:
-    """Adam learning rates per parameter (SplaTAM / the public GaussNav code), per unit of the parameter."""
+    """Adam learning rates per unit of the stored parameter. Colours and opacities are SplaTAM's /
+    the public GaussNav code's; means and log radii are 5x theirs (1e-4, 1e-3): with the CPU budget's
+    30 steps per keyframe their values left held-out depth L1 at 7.7 cm against 5.6 cm (docs/mapping.md)."""
 
-    means: float = 1e-4  # metres
+    means: float = 5e-4  # metres
     colours: float = 2.5e-3
     logit_opacities: float = 0.05
-    log_radii: float = 1e-3
+    log_radii: float = 5e-3
     semantic_logits: float = 0.02
 
 
@@ -83,13 +85,15 @@ class MappingParams:
     keyframe_every: int = 1  # every k-th training frame is a keyframe (densified and optimised)
     holdout_every: int = 8  # every m-th frame (index % m == m // 2) is held out for evaluation; 0 = none
     holdout_min_coverage: float = 0.9  # a held-out candidate needs this share of its pixels seen by training frames
+    holdout_min_valid: float = 0.5  # ... and at least this share of valid depth pixels (not facing a wall < 0.5 m away)
+    min_valid_fraction: float = 0.05  # frames with less valid depth are not fitted (nothing to densify or supervise)
     max_frames: int = 0  # use only the first n frames of the store (0 = all); for tests and quick looks
-    iterations: int = 40  # optimisation steps after each keyframe's densification
+    iterations: int = 30  # optimisation steps after each keyframe's densification
     first_iterations: int = 80  # optimisation steps after the first keyframe
     window_size: int = 8  # keyframes an update samples from (the current one included)
     window_selection: WindowSelection = "overlap"  # overlap: most co-visible keyframes; recent: the latest
     current_frame_share: float = 0.3  # fraction of the update steps that render the current keyframe
-    final_iterations: int = 300  # steps over random training keyframes after the last keyframe
+    final_iterations: int = 600  # steps over random training keyframes after the last keyframe
     semantic_every: int = 1  # the semantic term (and channels) enter every k-th step
     near: float = 0.01  # metres, rasterizer near plane
     overlap_pixels: int = 400  # depth pixels of a keyframe projected to score co-visibility
@@ -143,6 +147,8 @@ def validate_params(p: MappingParams) -> None:
         (p.iterations >= 0 and p.first_iterations >= 0 and p.final_iterations >= 0,
          "mapping iterations must be >= 0"),
         (0 <= p.holdout_min_coverage <= 1, "mapping.holdout_min_coverage must be in [0, 1]"),
+        (0 <= p.holdout_min_valid <= 1, "mapping.holdout_min_valid must be in [0, 1]"),
+        (0 <= p.min_valid_fraction <= 1, "mapping.min_valid_fraction must be in [0, 1]"),
         (p.window_size >= 1, "mapping.window_size must be >= 1"),
         (0 <= p.current_frame_share <= 1, "mapping.current_frame_share must be in [0, 1]"),
         (p.semantic_every >= 1, "mapping.semantic_every must be >= 1"),

@@ -73,7 +73,10 @@ def build_map(observations: Path, scene_json: Path, params: MappingParams, outpu
         split = str(reader.attribute("split")) if "split" in reader.file.attrs else ""
         depth_max = float(reader.attribute("depth_max")) if "depth_max" in reader.file.attrs else 5.0
     keyframes, heldout, coverage = split_frames(frames, params.holdout_every, params.keyframe_every,
-                                                params.holdout_min_coverage, view.intrinsics)
+                                                params.holdout_min_coverage, view.intrinsics,
+                                                params.min_valid_fraction, params.holdout_min_valid)
+    if not keyframes:
+        raise ValueError(f"{observations}: no frame has enough valid depth to fit (mapping.min_valid_fraction)")
     train_eval = _evenly([i for i in sorted(frames) if i not in set(heldout)], params.eval_train_frames)
     t_loaded = time.perf_counter()
     log.info("%s: %d frames loaded at %dx%d (%d keyframes, %d held out) in %.1f s on %s",
@@ -106,7 +109,7 @@ def build_map(observations: Path, scene_json: Path, params: MappingParams, outpu
     meta = {
         "camera": {"intrinsics": view.intrinsics.cpu().tolist(), "width": width, "height": height, "downsample": s},
         "frames": {"keyframes": keyframes, "heldout": heldout,
-                   "holdout_coverage": {str(k): round(v, 4) for k, v in coverage.items()}},
+                   "holdout_candidates": {str(k): v for k, v in coverage.items()}},
         "scene": scene,
         "split": split,
         "observations": str(observations),
