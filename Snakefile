@@ -21,6 +21,7 @@ validate(config, os.path.join(workflow.basedir, "config", "schemas", "config.sch
 include: "rules/common.smk"
 include: "rules/world.smk"
 include: "rules/explore.smk"
+include: "rules/map.smk"
 
 
 rule all:

@@ -30,6 +30,7 @@ BASE_VARIANT = "default"
 STAGE_SECTIONS: dict[str, tuple[str, ...]] = {
     "world": ("seed", "world", "agent"),
     "explore": ("simulator", "explore"),
+    "map": ("mapping",),
 }
 STAGE_ORDER = tuple(STAGE_SECTIONS)
 
