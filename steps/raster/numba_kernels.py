@@ -400,7 +400,7 @@ def _alpha(dx, dy, s, cut2, o, alpha_max, alpha_min):  # pragma: no cover - comp
     return d2, g, a_raw, a, (d2 <= cut2) & (a >= alpha_min)
 
 
-@njit(fastmath=_REASSOC, **_OPTS)
+@njit(fastmath=_REASSOC, inline="always", **_OPTS)
 def _forward_splat(st, q0, nq, u, v, s, cut2, o, alpha_max, alpha_min, t_min, k, f0, f1, f2,
                    f3):  # pragma: no cover - compiled
     """Blend one splat into the tile state (colour and depth included); returns (pixels it
@@ -447,7 +447,7 @@ def _accumulate(sem, st, q0, nq, feats, i):  # pragma: no cover - compiled
             sem[base + np.uint64(j)] += st[_at(S_WEIGHT, b + np.uint64(j))] * fv
 
 
-@njit(fastmath=_REASSOC, **_OPTS)
+@njit(fastmath=_REASSOC, inline="always", **_OPTS)
 def _backward_splat(st, q0, nq, u, v, s, cut2, o, alpha_max, alpha_min, k, f0, f1, f2, f3,
                     keep):  # pragma: no cover - compiled
     """Undo one splat, back to front, over the run and return its gradient sums
@@ -622,7 +622,7 @@ def _live_rows(st, row_live):  # pragma: no cover - compiled
     return n
 
 
-@njit(parallel=True, **_OPTS)
+@njit(parallel=True, fastmath=_REASSOC, **_OPTS)
 def forward_tiles(tab, feats, tile_start, entry_splat, entry_slot, tile_order, width, height,
                   n_tiles_x, alpha_max, alpha_min, t_min, out_feat, out_trans, out_last,
                   entry_hits, slot_hits, slot_wsum):  # pragma: no cover - compiled
@@ -685,7 +685,7 @@ def _zero_slot(slot_grads, slot):  # pragma: no cover - compiled
         slot_grads[slot, c] = 0.0
 
 
-@njit(parallel=True, **_OPTS)
+@njit(parallel=True, fastmath=_REASSOC, **_OPTS)
 def backward_tiles(tab, feats, tile_start, entry_splat, entry_slot, tile_order, width, height,
                    n_tiles_x, alpha_max, alpha_min, out_trans, out_last, entry_hits, grad_feat,
                    grad_trans, slot_grads):  # pragma: no cover - compiled
