@@ -93,7 +93,7 @@ def _gauss_exp_impl(x):  # pragma: no cover - compiled
 _OPTS_IEEE = dict(cache=True, error_model="numpy", nogil=True)  # no fastmath: IEEE rounding
 
 
-@njit(**_OPTS_IEEE)
+@njit(inline="always", **_OPTS_IEEE)
 def _cull_row(i, u, v, r, o, z, f0, f1, f2, f3, width, height, near, cutoff, alpha_min,
               log_amin, min_radius, tab, boxes):  # pragma: no cover - compiled
     """Visibility of splat i, its pixel box [x0, x1] x [y0, y1] where it can reach
@@ -436,7 +436,7 @@ def _forward_splat(st, q0, nq, u, v, s, cut2, o, alpha_max, alpha_min, t_min, k,
     return n_hit, w_sum
 
 
-@njit(fastmath=_REASSOC, **_OPTS)
+@njit(fastmath=_REASSOC, inline="always", **_OPTS)
 def _accumulate(sem, st, q0, nq, feats, i):  # pragma: no cover - compiled
     """sem[f] += weight * feats[i, N_BASE + f] over the run, for the semantic channels."""
     b = np.uint64(q0)
@@ -538,7 +538,7 @@ def _backward_splat(st, q0, nq, u, v, s, cut2, o, alpha_max, alpha_min, k, f0, f
     return sx, sy, sd, so, s0, s1, s2, s3
 
 
-@njit(fastmath=_REASSOC, **_OPTS)
+@njit(fastmath=_REASSOC, inline="always", **_OPTS)
 def _backward_features(sem, sem_grad, st, q0, nq, fv, f):  # pragma: no cover - compiled
     """Semantic channel f: dL/df_i (returned), its dL/dalpha share (into S_D), blend ``sem``."""
     b = np.uint64(q0)
@@ -556,7 +556,7 @@ def _backward_features(sem, sem_grad, st, q0, nq, fv, f):  # pragma: no cover - 
     return g_sum
 
 
-@njit(fastmath=_REASSOC, **_OPTS)
+@njit(fastmath=_REASSOC, inline="always", **_OPTS)
 def _backward_geometry(st, q0, nq, u, v, o):  # pragma: no cover - compiled
     """The geometry sums of :func:`_backward_splat` from its buffer slots (semantic case)."""
     zero = st.dtype.type(0.0)
