@@ -10,12 +10,13 @@ from pathlib import Path
 import numpy as np
 import pytest
 import torch
+import yaml
 
 from steps import config as cfg
 from steps.mapping.checkpoint import load_checkpoint
 from steps.mapping.construct import View
 from steps.mapping.frames import load_frames
-from steps.mapping.params import MappingParams, SegmentationParams, mapping_params
+from steps.mapping.params import SegmentationParams, mapping_params
 from steps.mapping.ply import read_ply
 from steps.mapping.quality import read_table, render_frame
 from steps.mapping.run import Outputs, build_map
@@ -130,8 +131,10 @@ def test_snakemake_rule_builds_the_map(tiny_observations, tiny_world):
             include: "{REPO / 'rules' / 'map.smk'}"
         """))
         extra = ["--snakefile", str(shim)]
-    env_note = os.environ.get("GAUSSNAV_FULL_MAP_RULE")
-    if not env_note:  # the rule with CPU defaults takes minutes: dry-run it, run the CLI test above
+    small = "mapping" in (yaml.safe_load(TINY_CONFIG.read_text()) or {})
+    if not (small or os.environ.get("GAUSSNAV_FULL_MAP_RULE")):
+        # with the CPU defaults the rule takes minutes on the tiny scene: dry-run it here (the CLI and
+        # build_map are exercised above); a mapping: block in config/tiny.yaml makes it run for real
         result = snakemake(root, target, "-n", "--cores", "2", "--configfile", str(TINY_CONFIG), *extra)
         assert "fit_semantic_gaussians" in result.stdout
         return

@@ -10,7 +10,7 @@ import pytest
 import torch
 
 from steps.explore.store import Frame, ObservationWriter
-from steps.geometry import c2w_habitat_to_w2c_opencv, intrinsics, pose_matrix, quat_from_yaw
+from steps.geometry import intrinsics, pose_matrix, quat_from_yaw
 from steps.mapping.__main__ import main as mapping_main
 from steps.mapping.checkpoint import CheckpointError, load_checkpoint, save_checkpoint
 from steps.mapping.construct import MappingDivergedError, Mapper, View, rows_in_view
@@ -346,3 +346,17 @@ def test_the_same_code_runs_on_cuda(tmp_path):
     assert mapping_main(args) == 0
     loaded = load_checkpoint(tmp_path / "g.pt")
     assert loaded.meta["stats"]["device"].startswith("cuda") and len(loaded) > 0
+
+
+def test_config_section_matches_the_dataclass_defaults():
+    """The schema's defaults and config/config.yaml's mapping block agree with MappingParams."""
+    import yaml
+
+    from steps import config as cfg
+
+    schema = yaml.safe_load(cfg.SCHEMA_PATH.read_text())
+    if "mapping" not in schema["properties"]:
+        pytest.skip("the mapping section is not in the config schema yet")
+    assert mapping_params(cfg.validate({})) == MappingParams()
+    if "mapping" in (yaml.safe_load(cfg.DEFAULT_CONFIG_PATH.read_text()) or {}):
+        assert mapping_params(cfg.load()) == MappingParams()

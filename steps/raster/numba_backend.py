@@ -22,17 +22,16 @@ from .types import Camera, RasterSettings
 class _Plan:
     """Everything the backward needs from the forward (all NumPy, O(splats + entries + pixels))."""
 
-    order: np.ndarray  # [M] int, input index of the m-th visible splat front to back
-    tab: np.ndarray  # [M, N_TAB] per-splat table in that order
-    feats: np.ndarray  # [M, F] features in that order (empty unless there are semantic channels)
+    tab: np.ndarray  # [N, N_TAB] per-splat table (rows of culled splats are never read)
+    feats: np.ndarray  # [N, F] features (empty unless there are semantic channels)
     tile_start: np.ndarray  # [T + 1]
-    entry_splat: np.ndarray  # [E] int32
-    splat_start: np.ndarray  # [M + 1]
+    entry_splat: np.ndarray  # [E] int32, sorted front to back inside each tile
+    splat_start: np.ndarray  # [N + 1]
     entry_slot: np.ndarray  # [E], position of each entry in splat-major order
     tile_order: np.ndarray  # [T]
     n_tiles_x: int
     n_feat: int
-    radii2d: np.ndarray  # [N] projected radii of all input Gaussians
+    radii2d: np.ndarray  # [N] projected radii
 
 
 def _numpy(t: Tensor, dtype: torch.dtype) -> np.ndarray:
@@ -49,7 +48,8 @@ def camera_vector(camera: Camera, dtype: torch.dtype) -> np.ndarray:
 def build_plan(means: np.ndarray, log_radii: np.ndarray, logits: np.ndarray,
                colours: np.ndarray, sem_logits: np.ndarray, cam: np.ndarray, width: int,
                height: int, settings: RasterSettings) -> _Plan:
-    """Project, cull, depth-sort and bin (all arrays of one dtype; sem_logits may be [N, 0])."""
+    """Project, cull and bin into depth-sorted tile lists (arrays of one dtype; sem_logits may be
+    [N, 0])."""
     n = means.shape[0]
     n_sem = sem_logits.shape[1]
     dt = means.dtype.type
@@ -63,24 +63,20 @@ def build_plan(means: np.ndarray, log_radii: np.ndarray, logits: np.ndarray,
         nk.project_and_cull(means, log_radii, logits, colours, sem_logits, cam, width, height,
                             dt(settings.near), dt(settings.cutoff_sigma), dt(settings.alpha_min),
                             dt(settings.min_radius2d), tab, boxes, visible, depths, radii2d, probs)
-    vis = np.flatnonzero(visible)
-    threads = max(numba.get_num_threads(), 1)
-    if means.dtype == np.float32:
-        # Positive float32 depths order like their bit patterns; ties keep the input order.
-        order = vis[nk.radix_argsort(np.ascontiguousarray(depths[vis]).view(np.uint32), threads)]
-    else:
-        order = vis[np.argsort(depths[vis], kind="stable")]
     feats = np.empty((n, 0), means.dtype)
     if n_sem > 0:  # full features are needed only for the semantic channels
         feats = np.concatenate([tab[:, nk.T_F0:nk.T_F0 + nk.N_BASE], probs], axis=1)
+    threads = max(numba.get_num_threads(), 1)
     n_tiles_x = -(-width // nk.TILE_W)
     n_tiles_y = -(-height // nk.TILE_H)
-    tab_s, boxes_s, feats_s = nk.gather_sorted(order, tab, boxes, feats, n_sem > 0)
-    tile_start, entry_splat, splat_start, entry_slot = nk.bin_tiles(boxes_s, n_tiles_x, n_tiles_y,
+    # Visible depths are > near >= 0: their bit patterns order like the values.
+    keys = depths.view(np.uint32 if means.dtype == np.float32 else np.uint64)
+    tile_start, entry_splat, splat_start, entry_slot = nk.bin_tiles(boxes, visible, keys,
+                                                                    n_tiles_x, n_tiles_y,
                                                                     4 * threads)
     tile_order = nk.interleaved_tiles(n_tiles_x * n_tiles_y, threads)
-    return _Plan(order, tab_s, feats_s, tile_start, entry_splat, splat_start, entry_slot,
-                 tile_order, n_tiles_x, nk.N_BASE + n_sem, radii2d)
+    return _Plan(tab, feats, tile_start, entry_splat, splat_start, entry_slot, tile_order,
+                 n_tiles_x, nk.N_BASE + n_sem, radii2d)
 
 
 def rasterize_numba(
@@ -129,9 +125,9 @@ class _NumbaRaster(torch.autograd.Function):
                          plan.tile_order, width, height, plan.n_tiles_x, dt(settings.alpha_max),
                          dt(settings.alpha_min), dt(settings.transmittance_min), out_feat,
                          out_trans, out_last, entry_hits, slot_hits, slot_wsum)
-        hits = np.zeros(n, np.int32)
-        wsum = np.zeros(n, np_dtype)
-        nk.sum_stats(slot_hits, slot_wsum, plan.splat_start, plan.order, hits, wsum)
+        hits = np.empty(n, np.int32)
+        wsum = np.empty(n, np_dtype)
+        nk.sum_stats(slot_hits, slot_wsum, plan.splat_start, hits, wsum)
         ctx.plan = plan
         ctx.arrays = arrays
         ctx.cam = cam
@@ -168,8 +164,8 @@ class _NumbaRaster(torch.autograd.Function):
                           ctx.entry_hits, gf, gt, slot_grads)
         means, log_radii, logits, colours, sem_logits = ctx.arrays
         n = means.shape[0]
-        splat_grads = np.zeros((n, nk.N_GEOM_GRADS + plan.n_feat), np_dtype)  # culled keep 0
-        nk.sum_slots(slot_grads, plan.splat_start, plan.order, splat_grads)
+        splat_grads = np.empty((n, nk.N_GEOM_GRADS + plan.n_feat), np_dtype)
+        nk.sum_slots(slot_grads, plan.splat_start, splat_grads)
         g_means = np.empty_like(means)
         g_lr = np.empty_like(log_radii)
         g_lo = np.empty_like(logits)

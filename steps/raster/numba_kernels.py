@@ -1,8 +1,9 @@
 """Numba CPU kernels: culling, depth sort, tile binning, forward and backward compositing.
 
-Layout. Visible splats are sorted front to back by (depth, index) and renumbered 0..M-1 in that
-order. The image is cut into TILE_W x TILE_H tiles; every (tile, splat) pair whose cutoff box
-touches the tile is an *entry*; entries are grouped by tile and, inside a tile, in depth order.
+Layout. The image is cut into TILE_W x TILE_H tiles; every (tile, splat) pair whose cutoff box
+touches the tile is an *entry*; entries are grouped by tile and sorted inside a tile front to back
+by (depth, index), which is the order of a global stable depth sort (there is none: sorting
+inside tiles needs no gather of the splat table).
 A tile is composited by one thread, splat after splat, over the tile rows the splat's box covers.
 Per-pixel state lives in flat per-tile arrays indexed q = row * TILE_W + column, so that the rows of
 one splat form one contiguous run of q that LLVM vectorises (runs are padded to an even number of
@@ -238,59 +239,56 @@ def project_backward(means, log_radii, logits, sem_logits, cam, near, grads, g_m
                 g_sem[i, c] = g_sem[i, c] * (grads[i, 8 + c] - dot)
 
 
-@njit(parallel=True, **_OPTS)
-def radix_argsort(keys, n_chunks):  # pragma: no cover - compiled
-    """Stable argsort of unsigned 32-bit keys: LSD radix sort, 11-bit digits, each pass counted and
-    scattered by ``n_chunks`` contiguous chunks in parallel (the result does not depend on it)."""
+@njit(**_OPTS)
+def _radix_sort_pairs(keys, vals, tmp_keys, tmp_vals, n_bytes):  # pragma: no cover - compiled
+    """Stable in-place sort of (keys, vals) by unsigned keys of ``n_bytes`` bytes: LSD radix,
+    8-bit digits, passes whose digit is the same for every key skipped."""
     n = keys.shape[0]
+    if n < 2:
+        return
+    count = np.empty(257, np.int64)
+    src_k, src_v, dst_k, dst_v = keys, vals, tmp_keys, tmp_vals
+    for byte in range(n_bytes):
+        shift = 8 * byte
+        count[:] = 0
+        for j in range(n):
+            count[((src_k[j] >> shift) & 255) + 1] += 1
+        if count[((src_k[0] >> shift) & 255) + 1] == n:
+            continue  # one digit value for all keys: this pass would not move anything
+        for d in range(256):
+            count[d + 1] += count[d]
+        for j in range(n):
+            d = (src_k[j] >> shift) & 255
+            pos = count[d]
+            count[d] = pos + 1
+            dst_k[pos] = src_k[j]
+            dst_v[pos] = src_v[j]
+        src_k, src_v, dst_k, dst_v = dst_k, dst_v, src_k, src_v
+    if src_k is not keys:
+        keys[:] = src_k
+        vals[:] = src_v
+
+
+@njit(parallel=True, **_OPTS)
+def bin_tiles(boxes, visible, depth_keys, n_tiles_x, n_tiles_y, n_chunks):  # pragma: no cover
+    """Entries grouped by tile and sorted front to back inside a tile by (depth, index).
+
+    ``depth_keys`` are unsigned keys that order like the depths (the bit patterns of positive
+    float depths). Returns tile_start [T + 1], entry_splat [E] (input index of each entry's splat),
+    splat_start [N + 1] and entry_slot [E]: where each entry's per-entry outputs go in
+    splat-major order (splat i owns slots splat_start[i] .. splat_start[i + 1] - 1, tile by
+    tile), so that the per-splat sums read contiguous memory. Splats are counted and placed by
+    ``n_chunks`` contiguous chunks in parallel; the result does not depend on ``n_chunks``."""
+    n = boxes.shape[0]
+    n_tiles = n_tiles_x * n_tiles_y
     n_chunks = max(1, min(n_chunks, n))
     chunk = (n + n_chunks - 1) // n_chunks
-    idx = np.arange(n).astype(np.int32)
-    key = keys.copy()
-    idx_tmp = np.empty(n, np.int32)
-    key_tmp = np.empty(n, keys.dtype)
-    counts = np.zeros((n_chunks, 2048), np.int64)
-    for shift in (0, 11, 22):
-        counts[:] = 0
-        for c in prange(n_chunks):
-            for j in range(c * chunk, min(n, (c + 1) * chunk)):
-                counts[c, (key[j] >> shift) & 2047] += 1
-        total = 0
-        for d in range(2048):
-            for c in range(n_chunks):
-                cnt = counts[c, d]
-                counts[c, d] = total
-                total += cnt
-        for c in prange(n_chunks):
-            for j in range(c * chunk, min(n, (c + 1) * chunk)):
-                d = (key[j] >> shift) & 2047
-                pos = counts[c, d]
-                counts[c, d] = pos + 1
-                idx_tmp[pos] = idx[j]
-                key_tmp[pos] = key[j]
-        idx, idx_tmp = idx_tmp, idx
-        key, key_tmp = key_tmp, key
-    return idx
-
-
-@njit(parallel=True, **_OPTS)
-def bin_tiles(boxes, n_tiles_x, n_tiles_y, n_chunks):  # pragma: no cover - compiled
-    """Entries grouped by tile, in splat (= depth) order inside a tile.
-
-    Returns tile_start [T + 1], entry_splat [E] (splat of each entry), splat_start [M + 1] and
-    entry_slot [E]: where each entry's per-entry outputs go in splat-major order (splat i owns
-    slots splat_start[i] .. splat_start[i + 1] - 1, tile by tile), so that the per-splat sums read
-    contiguous memory. Splats are
-    counted and placed in ``n_chunks`` contiguous chunks in parallel; the result does not depend
-    on ``n_chunks``."""
-    m = boxes.shape[0]
-    n_tiles = n_tiles_x * n_tiles_y
-    n_chunks = max(1, min(n_chunks, m))
-    chunk = (m + n_chunks - 1) // n_chunks
     counts = np.zeros((n_chunks, n_tiles), np.int64)
-    per_splat = np.zeros(m + 1, np.int64)
+    per_splat = np.zeros(n + 1, np.int64)
     for c in prange(n_chunks):
-        for i in range(c * chunk, min(m, (c + 1) * chunk)):
+        for i in range(c * chunk, min(n, (c + 1) * chunk)):
+            if not visible[i]:
+                continue
             tx0 = boxes[i, 0] >> TILE_W_BITS  # boxes are non-negative: shifts, not floor division
             tx1 = boxes[i, 1] >> TILE_W_BITS
             ty0 = boxes[i, 2] >> TILE_H_BITS
@@ -310,22 +308,38 @@ def bin_tiles(boxes, n_tiles_x, n_tiles_y, n_chunks):  # pragma: no cover - comp
     tile_start[n_tiles] = total
     splat_start = np.cumsum(per_splat)
     entry_splat = np.empty(total, np.int32)
-    entry_slot = np.empty(total, np.int64)
-    for c in prange(n_chunks):
-        for i in range(c * chunk, min(m, (c + 1) * chunk)):
-            tx0 = boxes[i, 0] >> TILE_W_BITS  # boxes are non-negative: shifts, not floor division
+    entry_key = np.empty(total, depth_keys.dtype)
+    n_bytes = depth_keys.itemsize
+    for c in prange(n_chunks):  # entries in index order inside each tile
+        for i in range(c * chunk, min(n, (c + 1) * chunk)):
+            if not visible[i]:
+                continue
+            tx0 = boxes[i, 0] >> TILE_W_BITS
             tx1 = boxes[i, 1] >> TILE_W_BITS
             ty0 = boxes[i, 2] >> TILE_H_BITS
             ty1 = boxes[i, 3] >> TILE_H_BITS
-            j = splat_start[i]
             for ty in range(ty0, ty1 + 1):
                 for tx in range(tx0, tx1 + 1):
                     t = ty * n_tiles_x + tx
                     e = offsets[c, t]
                     offsets[c, t] = e + 1
                     entry_splat[e] = i
-                    entry_slot[e] = j
-                    j += 1
+                    entry_key[e] = depth_keys[i]
+    entry_slot = np.empty(total, np.int64)
+    for t in prange(n_tiles):  # stable sort by depth: ties keep the index order
+        e0 = tile_start[t]
+        e1 = tile_start[t + 1]
+        _radix_sort_pairs(entry_key[e0:e1], entry_splat[e0:e1],
+                          np.empty(e1 - e0, depth_keys.dtype), np.empty(e1 - e0, np.int32),
+                          n_bytes)
+        tx = t % n_tiles_x
+        ty = t // n_tiles_x
+        for e in range(e0, e1):
+            i = entry_splat[e]
+            tx0 = boxes[i, 0] >> TILE_W_BITS
+            tx1 = boxes[i, 1] >> TILE_W_BITS
+            ty0 = boxes[i, 2] >> TILE_H_BITS
+            entry_slot[e] = splat_start[i] + (ty - ty0) * (tx1 - tx0 + 1) + (tx - tx0)
     return tile_start, entry_splat, splat_start, entry_slot
 
 
@@ -340,32 +354,6 @@ def interleaved_tiles(n_tiles, n_threads):  # pragma: no cover - compiled
             order[j] = t
             j += 1
     return order
-
-
-@njit(parallel=True, **_OPTS)
-def gather_sorted(order, tab, boxes, feats, with_feats):  # pragma: no cover - compiled
-    """Rows ``order`` of the table, the boxes and (if ``with_feats``) the features. Done as a
-    scatter through the inverse permutation: sequential reads, random writes (which do not stall
-    the way random reads do)."""
-    m = order.shape[0]
-    t_out = np.empty((m, N_TAB), tab.dtype)
-    b_out = np.empty((m, 4), boxes.dtype)
-    f_out = np.empty((m if with_feats else 0, feats.shape[1]), feats.dtype)
-    where = np.full(tab.shape[0], -1, np.int64)
-    for j in prange(m):
-        where[order[j]] = j
-    for i in prange(tab.shape[0]):
-        j = where[i]
-        if j < 0:
-            continue
-        for c in range(N_TAB):
-            t_out[j, c] = tab[i, c]
-        for c in range(4):
-            b_out[j, c] = boxes[i, c]
-        if with_feats:
-            for c in range(feats.shape[1]):
-                f_out[j, c] = feats[i, c]
-    return t_out, b_out, f_out
 
 
 # ----------------------------------------------------------------------------------------------
@@ -760,26 +748,25 @@ def backward_tiles(tab, feats, tile_start, entry_splat, entry_slot, tile_order, 
 
 
 @njit(parallel=True, **_OPTS)
-def sum_slots(slot_values, splat_start, order, out):  # pragma: no cover - compiled
-    """out[order[i]] = sum of splat i's slots (its entries, tile by tile)."""
-    m = splat_start.shape[0] - 1
+def sum_slots(slot_values, splat_start, out):  # pragma: no cover - compiled
+    """out[i] = sum of splat i's slots (its entries, tile by tile); 0 for splats without any."""
     n_col = slot_values.shape[1]
-    for i in prange(m):
-        row = order[i]
+    for i in prange(splat_start.shape[0] - 1):
+        for c in range(n_col):
+            out[i, c] = 0.0
         for j in range(splat_start[i], splat_start[i + 1]):
             for c in range(n_col):
-                out[row, c] += slot_values[j, c]
+                out[i, c] += slot_values[j, c]
 
 
 @njit(parallel=True, **_OPTS)
-def sum_stats(slot_hits, slot_wsum, splat_start, order, hits, wsum):  # pragma: no cover
-    """Per-splat pixel count and weight sum (tile by tile), at row order[i]."""
-    m = splat_start.shape[0] - 1
-    for i in prange(m):
+def sum_stats(slot_hits, slot_wsum, splat_start, hits, wsum):  # pragma: no cover - compiled
+    """Per-splat pixel count and weight sum (tile by tile)."""
+    for i in prange(splat_start.shape[0] - 1):
         h = 0
         w = 0.0
         for j in range(splat_start[i], splat_start[i + 1]):
             h += slot_hits[j]
             w += slot_wsum[j]
-        hits[order[i]] = h
-        wsum[order[i]] = w
+        hits[i] = h
+        wsum[i] = w
