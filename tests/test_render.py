@@ -115,3 +115,15 @@ def test_two_renderers_in_one_process_do_not_interfere():
     assert (before.object_id == after.object_id).all() and np.array_equal(before.depth, after.depth)
     second.release()
     first.release()
+
+
+def test_torch_after_a_gl_context_does_not_crash():
+    """Triton (pulled in by torchvision.ops) after an llvmpipe context used to segfault the process."""
+    import subprocess
+    import sys
+
+    code = ("import numpy as np; from steps.render.gl import MeshRenderer, MeshObject; from steps.world.mesh import box; "
+            "r = MeshRenderer([MeshObject(1, [box((1, 1, 1), (0, 0, -3), 0)], [np.full((8, 8, 3), 9, np.uint8)])]); "
+            "r.render(np.eye(4), 16, 16, 60.0); import torchvision.ops; print('ok')")
+    result = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True)
+    assert result.returncode == 0 and "ok" in result.stdout, result.stderr[-2000:]

@@ -13,6 +13,7 @@ Row 0 is the top of the image.
 
 from __future__ import annotations
 
+import importlib.util
 import math
 import os
 from dataclasses import dataclass
@@ -95,8 +96,21 @@ def projection_matrix(width: int, height: int, hfov_deg: float, near: float, far
     )
 
 
+def _preload_triton() -> None:
+    """Load Triton (if installed) before Mesa's llvmpipe starts.
+
+    Both bundle their own LLVM: importing Triton (which ``torch._dynamo`` does, e.g. through
+    ``torchvision.ops``) after an llvmpipe context exists crashes the process with a segmentation
+    fault, while the other order works. Stages that render and later use torch hit this.
+    """
+    if importlib.util.find_spec("triton") is not None:
+        import triton  # noqa: F401
+
+
 def _create_context():
     import moderngl
+
+    _preload_triton()
 
     try:
         return moderngl.create_standalone_context(backend="egl")
