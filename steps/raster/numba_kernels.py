@@ -33,8 +33,10 @@ from __future__ import annotations
 import math
 
 import numpy as np
+from llvmlite import ir
 from numba import njit, prange, types
-from numba.extending import overload
+from numba.core import cgutils
+from numba.extending import intrinsic, overload
 
 TILE_W = 8  # pixels: one tile row is one AVX2 vector of float32
 TILE_H = 32  # pixels
@@ -84,6 +86,37 @@ def _gauss_exp_impl(x):  # pragma: no cover - compiled
     if isinstance(x, types.Float) and x.bitwidth == 64:
         return lambda x: math.exp(x)  # float64 runs are for checking: exact, not vectorised
     return lambda x: fexp(x)
+
+
+@intrinsic
+def prefetch_row(typingctx, arr, row):  # pragma: no cover - compiled
+    """Hint the CPU to fetch row ``row`` of a 2-D C-contiguous array into cache (llvm.prefetch):
+    tiles visit the splat table in depth order, which is random in memory."""
+    if not isinstance(arr, types.Array) or arr.ndim != 2 or not isinstance(row, types.Integer):
+        return None
+
+    def codegen(context, builder, signature, args):
+        aryty, rowty = signature.args
+        ary = context.make_array(aryty)(context, builder, args[0])
+        i = context.cast(builder, args[1], rowty, types.intp)
+        zero = context.get_constant(types.intp, 0)
+        ptr = cgutils.get_item_pointer2(context, builder, data=ary.data,
+                                        shape=cgutils.unpack_tuple(builder, ary.shape),
+                                        strides=cgutils.unpack_tuple(builder, ary.strides),
+                                        layout=aryty.layout, inds=[i, zero], boundscheck=False)
+        i8p = ir.IntType(8).as_pointer()
+        i32 = ir.IntType(32)
+        fn = cgutils.get_or_insert_function(
+            builder.module, ir.FunctionType(ir.VoidType(), [i8p, i32, i32, i32]), "llvm.prefetch.p0")
+        # read, high temporal locality, data cache
+        builder.call(fn, [builder.bitcast(ptr, i8p), ir.Constant(i32, 0), ir.Constant(i32, 3),
+                          ir.Constant(i32, 1)])
+        return context.get_dummy_value()
+
+    return types.void(arr, row), codegen
+
+
+PREFETCH_AHEAD = 16  # entries
 
 
 # ----------------------------------------------------------------------------------------------
@@ -640,6 +673,8 @@ def forward_tiles(tab, feats, tile_start, entry_splat, entry_slot, tile_order, w
         e0 = tile_start[t]
         e1 = tile_start[t + 1]
         for k in range(e1 - e0):
+            if e0 + k + PREFETCH_AHEAD < e1:
+                prefetch_row(tab, entry_splat[e0 + k + PREFETCH_AHEAD])
             i = entry_splat[e0 + k]
             q0, nq = _run(tab, i, oy, row_live, 1)
             if nq == 0:
@@ -715,6 +750,8 @@ def backward_tiles(tab, feats, tile_start, entry_splat, entry_slot, tile_order, 
             _zero_slot(slot_grads, entry_slot[e])
         for k in range(k_max, -1, -1):
             e = e0 + k
+            if k >= PREFETCH_AHEAD:
+                prefetch_row(tab, entry_splat[e - PREFETCH_AHEAD])
             if entry_hits[e] == 0:
                 _zero_slot(slot_grads, entry_slot[e])
                 continue
