@@ -26,7 +26,8 @@ from steps.world.files import load_metadata
 from tests.conftest import REPO, TINY_CONFIG, snakemake
 
 # Small enough for the test budget (60 x 80 pixels, few steps); the thresholds below hold with margin.
-TEST_MAPPING = {"downsample": 8, "iterations": 15, "first_iterations": 30, "final_iterations": 100,
+TEST_MAPPING = {"downsample": 8, "iterations": 20, "first_iterations": 40, "final_iterations": 200,
+                "holdout_min_coverage": 0.9,
                 "window_size": 5, "eval_train_frames": 8, "figure_frames": 2}
 
 

@@ -58,6 +58,9 @@ class ConstructionStats:
     gaussians_after_keyframe: list[int] = field(default_factory=list)
     added_per_keyframe: list[int] = field(default_factory=list)
     seconds_final: float = 0.0
+    seconds_densify: float = 0.0  # totals over the keyframes
+    seconds_window: float = 0.0
+    seconds_steps: float = 0.0
     last_loss: dict[str, float] = field(default_factory=dict)
 
     def summary(self) -> dict:
@@ -69,6 +72,9 @@ class ConstructionStats:
             "seconds_total": round(self.seconds_total, 2),
             "seconds_per_keyframe_mean": round(float(np.mean(spk)), 3) if spk else 0.0,
             "seconds_final": round(self.seconds_final, 2),
+            "seconds_densify": round(self.seconds_densify, 2),
+            "seconds_window": round(self.seconds_window, 2),
+            "seconds_keyframe_steps": round(self.seconds_steps, 2),
             "last_loss": self.last_loss,
         }
 
@@ -187,8 +193,10 @@ class Mapper:
         result = densify(self.gmap, frame, self.view.intrinsics, self.view.width, self.view.height,
                          p.densify, self.settings)
         self.opt.resize(len(self.gmap))
+        t1 = time.perf_counter()
         window = select_window(frame, previous, self.view, p, self.rng)
         rows = [self.visible(f) for f in window]
+        t2 = time.perf_counter()
         n_iter = p.first_iterations if not previous else p.iterations
         terms = None
         for it in range(n_iter):
@@ -197,8 +205,12 @@ class Mapper:
             else:
                 w = 1 + int(self.rng.integers(len(window) - 1))
             terms = self.step(window[w], rows[w], f"keyframe {len(previous)} step {it}")
-        seconds = time.perf_counter() - t0
+        t3 = time.perf_counter()
+        seconds = t3 - t0
         s = self.stats
+        s.seconds_densify += t1 - t0
+        s.seconds_window += t2 - t1
+        s.seconds_steps += t3 - t2
         s.keyframes += 1
         s.seconds_per_keyframe.append(seconds)
         s.gaussians_after_keyframe.append(len(self.gmap))

@@ -84,7 +84,7 @@ class MappingParams:
     downsample: int = 4  # sensor pixels per mapping pixel along each axis (480x640 -> 120x160); fit and evaluation resolution
     keyframe_every: int = 1  # every k-th training frame is a keyframe (densified and optimised)
     holdout_every: int = 8  # every m-th frame (index % m == m // 2) is held out for evaluation; 0 = none
-    holdout_min_coverage: float = 0.9  # a held-out candidate needs this share of its pixels seen by training frames
+    holdout_min_coverage: float = 0.98  # a held-out candidate needs this share of its pixels seen by training frames
     holdout_min_valid: float = 0.5  # ... and at least this share of valid depth pixels (not facing a wall < 0.5 m away)
     min_valid_fraction: float = 0.05  # frames with less valid depth are not fitted (nothing to densify or supervise)
     max_frames: int = 0  # use only the first n frames of the store (0 = all); for tests and quick looks
@@ -94,7 +94,7 @@ class MappingParams:
     window_selection: WindowSelection = "overlap"  # overlap: most co-visible keyframes; recent: the latest
     current_frame_share: float = 0.3  # fraction of the update steps that render the current keyframe
     final_iterations: int = 600  # steps over random training keyframes after the last keyframe
-    semantic_every: int = 1  # the semantic term (and channels) enter every k-th step
+    semantic_every: int = 2  # the semantic term (and channels, ~+50% raster cost) enter every k-th step
     near: float = 0.01  # metres, rasterizer near plane
     overlap_pixels: int = 400  # depth pixels of a keyframe projected to score co-visibility
     adam_eps: float = 1e-15

@@ -23,7 +23,7 @@ Class 0 is background; classes 1..6 are :data:`steps.world.furniture.GOAL_CATEGO
 from __future__ import annotations
 
 from pathlib import Path
-from typing import Callable, Protocol
+from typing import Protocol
 
 import cv2
 import numpy as np
@@ -212,7 +212,7 @@ def detections_to_labels(labels: np.ndarray, scores: np.ndarray, masks: np.ndarr
 
 
 def make_segmenter(params: SegmentationParams, metadata: dict, master_seed: int,
-                   maskrcnn_model=None) -> Callable[[np.ndarray, np.ndarray, int], np.ndarray]:
+                   maskrcnn_model=None) -> Segmenter:
     if params.source == "gt":
         return GTSegmenter(metadata)
     if params.source == "noisy":
