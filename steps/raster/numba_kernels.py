@@ -88,32 +88,42 @@ def _gauss_exp_impl(x):  # pragma: no cover - compiled
     return lambda x: fexp(x)
 
 
-@intrinsic
-def prefetch_row(typingctx, arr, row):  # pragma: no cover - compiled
-    """Hint the CPU to fetch row ``row`` of a 2-D C-contiguous array into cache (llvm.prefetch):
-    tiles visit the splat table in depth order, which is random in memory."""
-    if not isinstance(arr, types.Array) or arr.ndim != 2 or not isinstance(row, types.Integer):
-        return None
-
+def _prefetch_codegen(write):
     def codegen(context, builder, signature, args):
         aryty, rowty = signature.args
         ary = context.make_array(aryty)(context, builder, args[0])
-        i = context.cast(builder, args[1], rowty, types.intp)
-        zero = context.get_constant(types.intp, 0)
+        inds = [context.cast(builder, args[1], rowty, types.intp)]
+        inds += [context.get_constant(types.intp, 0)] * (aryty.ndim - 1)
         ptr = cgutils.get_item_pointer2(context, builder, data=ary.data,
                                         shape=cgutils.unpack_tuple(builder, ary.shape),
                                         strides=cgutils.unpack_tuple(builder, ary.strides),
-                                        layout=aryty.layout, inds=[i, zero], boundscheck=False)
+                                        layout=aryty.layout, inds=inds, boundscheck=False)
         i8p = ir.IntType(8).as_pointer()
         i32 = ir.IntType(32)
         fn = cgutils.get_or_insert_function(
             builder.module, ir.FunctionType(ir.VoidType(), [i8p, i32, i32, i32]), "llvm.prefetch.p0")
-        # read, high temporal locality, data cache
-        builder.call(fn, [builder.bitcast(ptr, i8p), ir.Constant(i32, 0), ir.Constant(i32, 3),
-                          ir.Constant(i32, 1)])
+        # (address, read 0 / write 1, high temporal locality 3, data cache 1)
+        builder.call(fn, [builder.bitcast(ptr, i8p), ir.Constant(i32, int(write)),
+                          ir.Constant(i32, 3), ir.Constant(i32, 1)])
         return context.get_dummy_value()
+    return codegen
 
-    return types.void(arr, row), codegen
+
+@intrinsic
+def prefetch_row(typingctx, arr, row):  # pragma: no cover - compiled
+    """Hint the CPU to fetch row ``row`` of an array into cache for reading (llvm.prefetch):
+    tiles visit the splat table in depth order, which is random in memory."""
+    if not isinstance(arr, types.Array) or not isinstance(row, types.Integer):
+        return None
+    return types.void(arr, row), _prefetch_codegen(False)
+
+
+@intrinsic
+def prefetch_row_write(typingctx, arr, row):  # pragma: no cover - compiled
+    """:func:`prefetch_row` for a row about to be written."""
+    if not isinstance(arr, types.Array) or not isinstance(row, types.Integer):
+        return None
+    return types.void(arr, row), _prefetch_codegen(True)
 
 
 PREFETCH_AHEAD = 16  # entries
@@ -674,7 +684,11 @@ def forward_tiles(tab, feats, tile_start, entry_splat, entry_slot, tile_order, w
         e1 = tile_start[t + 1]
         for k in range(e1 - e0):
             if e0 + k + PREFETCH_AHEAD < e1:
-                prefetch_row(tab, entry_splat[e0 + k + PREFETCH_AHEAD])
+                ahead = e0 + k + PREFETCH_AHEAD
+                prefetch_row(tab, entry_splat[ahead])
+                prefetch_row_write(slot_wsum, entry_slot[ahead])
+                if n_sem > 0:
+                    prefetch_row(feats, entry_splat[ahead])
             i = entry_splat[e0 + k]
             q0, nq = _run(tab, i, oy, row_live, 1)
             if nq == 0:
@@ -752,6 +766,9 @@ def backward_tiles(tab, feats, tile_start, entry_splat, entry_slot, tile_order, 
             e = e0 + k
             if k >= PREFETCH_AHEAD:
                 prefetch_row(tab, entry_splat[e - PREFETCH_AHEAD])
+                prefetch_row_write(slot_grads, entry_slot[e - PREFETCH_AHEAD])
+                if keep:
+                    prefetch_row(feats, entry_splat[e - PREFETCH_AHEAD])
             if entry_hits[e] == 0:
                 _zero_slot(slot_grads, entry_slot[e])
                 continue
