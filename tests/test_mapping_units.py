@@ -327,6 +327,10 @@ def test_cli_writes_nothing_when_the_optimisation_diverges(tmp_path):
     assert mapping_main(args + ["--mapping-json", json.dumps({**small, "lr": {"colours": float("nan")}})]) == 3
     assert not out.exists() or not any(out.iterdir())
     assert mapping_main(args + ["--mapping-json", json.dumps(small)]) == 0
+    first = torch.load(out / "g.pt", weights_only=True)
+    assert mapping_main(args + ["--mapping-json", json.dumps(small)]) == 0  # deterministic for a seed
+    second = torch.load(out / "g.pt", weights_only=True)
+    assert all(torch.equal(first[k], second[k]) for k in ("means", "colours", "log_radii", "semantic_logits"))
     loaded = load_checkpoint(out / "g.pt")
     assert len(loaded) > 0 and (loaded.labels == 1).float().mean() > 0.9  # every pixel is a "chair"
     assert len(read_ply(out / "g.ply").means) == len(loaded)
