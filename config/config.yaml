@@ -85,4 +85,63 @@ explore:                    # frontier exploration in the first episode of each 
     min_rotation: 50.0      # deg, with mode pose_change
   compression_level: 4      # gzip level of the HDF5 datasets
 
+mapping:                    # Semantic Gaussian construction (docs/mapping.md); CPU-sized defaults
+  downsample: 4             # sensor pixels per mapping pixel per axis: 480x640 -> 120x160 (fit and evaluation)
+  keyframe_every: 1         # every k-th training frame is a keyframe
+  holdout_every: 8          # held-out candidates: frames with i % 8 == 4 (0 = none)
+  holdout_min_coverage: 0.98  # ... held out only if training frames see this share of their valid pixels
+  holdout_min_valid: 0.5    # ... and this share of their pixels has valid depth
+  min_valid_fraction: 0.05  # frames with less valid depth are not fitted
+  max_frames: 0             # use only the first n frames (0 = all)
+  iterations: 30            # update steps per keyframe
+  first_iterations: 80      # update steps after the first keyframe
+  window_size: 8            # keyframes an update samples from (the current one included)
+  window_selection: overlap # overlap (SplaTAM's co-visibility) | recent
+  current_frame_share: 0.3  # share of the update steps on the current keyframe
+  final_iterations: 600     # refinement steps over all keyframes at the end
+  semantic_every: 2         # the semantic term enters every k-th step
+  near: 0.01                # m, rasterizer near plane
+  overlap_pixels: 400       # pixels sampled to score keyframe co-visibility
+  adam_eps: 1.0e-15
+  max_loss: 50.0            # a non-finite loss or one above this stops the stage (nothing written)
+  seed: 0                   # added to the master seed
+  device: auto              # auto (cuda when present) | cpu | cuda
+  eval_train_frames: 16     # training frames re-rendered for the quality table's train rows
+  figure_frames: 4          # held-out frames in the quality PNG
+  loss:
+    colour: 0.5             # weight of 0.8 L1 + 0.2 (1 - SSIM)
+    colour_l1_share: 0.8
+    depth: 1.0              # weight of the depth L1 (m) over valid depth
+    semantic: 0.05          # weight of the semantic cross-entropy
+    colour_mask: valid_depth  # valid_depth | all
+  lr:                       # Adam learning rates per unit of the stored parameter
+    means: 5.0e-4           # m (5x SplaTAM's 1e-4: 30 steps per keyframe on the CPU)
+    colours: 2.5e-3
+    logit_opacities: 0.05
+    log_radii: 5.0e-3       # (5x SplaTAM's 1e-3)
+    semantic_logits: 0.02
+  densify:
+    silhouette_threshold: 0.5
+    depth_error_factor: 50.0  # x the median depth error
+    depth_error_cap: 0.04   # m, cap of that threshold (a deviation from the paper; .inf = the paper's mask)
+    pixel_stride: 1         # one Gaussian per stride x stride block of mask pixels
+    init_opacity: 0.5
+    init_label_logit: 3.0   # logit of the segmented class (others 0)
+  segmentation:
+    source: gt              # gt (semantic sensor) | noisy (seeded noise model) | maskrcnn (torchvision, local weights)
+    seed: 0                 # added to the master seed (noisy)
+    noise:
+      boundary_px: 3        # max erosion / dilation per instance, sensor pixels
+      miss_rate: 0.1        # instance dropped to background
+      spurious_rate: 0.2    # mean spurious blobs per frame (Poisson)
+      spurious_size: [0.05, 0.15]  # blob semi-axes, fraction of the shorter image side
+      confusion_rate: 0.1   # instance relabelled to another goal class
+    maskrcnn:
+      weights: data/weights/maskrcnn_resnet50_fpn_coco.pth  # local state dict; never downloaded
+      score_threshold: 0.6
+      mask_threshold: 0.5
+      min_size: 480         # px, the model's internal resize
+      max_size: 640
+      device: auto
+
 variants: {}                # name -> overrides of the sections above (see README, "Variants")

@@ -42,12 +42,21 @@ def explore_targets(split):
     )
 
 
+def map_targets(split, variant=cfg.BASE_VARIANT):
+    return expand(
+        ["results/{split}/{scene}/{variant}/gaussians.pt", "results/{split}/{scene}/{variant}/map_quality.csv"],
+        split=split,
+        scene=scene_names(split),
+        variant=cfg.stage_variant(config, variant, "map"),
+    )
+
+
 EVAL_SPLIT = "val"
 
 
 def get_final_targets(wildcards):
-    """The furthest real targets of the pipeline: the world of every split, the val exploration."""
+    """The furthest real targets of the pipeline: the world of every split, the val exploration and maps."""
     targets = [t for split in config["world"]["splits"] for t in world_targets(split)]
     if EVAL_SPLIT in config["world"]["splits"]:
-        targets += explore_targets(EVAL_SPLIT)
+        targets += explore_targets(EVAL_SPLIT) + map_targets(EVAL_SPLIT)
     return targets

@@ -3,16 +3,12 @@
 from __future__ import annotations
 
 import json
-import os
-import textwrap
 from pathlib import Path
 
 import numpy as np
 import pytest
 import torch
-import yaml
 
-from steps import config as cfg
 from steps.mapping.checkpoint import load_checkpoint
 from steps.mapping.construct import View
 from steps.mapping.frames import load_frames
@@ -23,7 +19,7 @@ from steps.mapping.run import Outputs, build_map
 from steps.mapping.segmentation import CLASSES, GTSegmenter
 from steps.raster import RasterSettings
 from steps.world.files import load_metadata
-from tests.conftest import REPO, TINY_CONFIG, snakemake
+from tests.conftest import TINY_CONFIG, snakemake
 
 # Small enough for the test budget (60 x 80 pixels, few steps); the thresholds below hold with margin.
 TEST_MAPPING = {"downsample": 8, "iterations": 20, "first_iterations": 40, "final_iterations": 200,
@@ -110,36 +106,11 @@ def test_noisy_labels_still_render_mostly_right(tiny_observations, tiny_world, t
 
 
 def test_snakemake_rule_builds_the_map(tiny_observations, tiny_world):
-    """The rule of rules/map.smk, on its own: checkpoint, PLY, table, figure, log and benchmark.
-
-    Until the lead wires the stage into the Snakefile and the config schema (the ``map`` stage and
-    the ``mapping`` section), a shim Snakefile includes rules/map.smk beside the real workflow."""
+    """The rule of rules/map.smk, on its own: checkpoint, PLY, table, figure, log and benchmark
+    (config/tiny.yaml's mapping block keeps it to about half a minute)."""
     root = tiny_world.root
     target = f"results/{tiny_world.split}/{tiny_world.scene}/default/gaussians.pt"
-    wired = "map" in cfg.STAGE_SECTIONS and "rules/map.smk" in (REPO / "Snakefile").read_text()
-    extra: list[str] = []
-    if not wired:  # the Snakefile finds config/ beside the main Snakefile: link it beside the shim
-        shim_dir = root / "map_shim"
-        shim_dir.mkdir(exist_ok=True)
-        if not (shim_dir / "config").exists():
-            (shim_dir / "config").symlink_to(REPO / "config")
-        shim = shim_dir / "Snakefile"
-        shim.write_text(textwrap.dedent(f"""
-            from steps import config as _cfg
-            _cfg.STAGE_SECTIONS.setdefault("map", ("mapping",))
-            _cfg.STAGE_ORDER = tuple(_cfg.STAGE_SECTIONS)
-            include: "{REPO / 'Snakefile'}"
-            include: "{REPO / 'rules' / 'map.smk'}"
-        """))
-        extra = ["--snakefile", str(shim)]
-    small = "mapping" in (yaml.safe_load(TINY_CONFIG.read_text()) or {})
-    if not (small or os.environ.get("GAUSSNAV_FULL_MAP_RULE")):
-        # with the CPU defaults the rule takes minutes on the tiny scene: dry-run it here (the CLI and
-        # build_map are exercised above); a mapping: block in config/tiny.yaml makes it run for real
-        result = snakemake(root, target, "-n", "--cores", "2", "--configfile", str(TINY_CONFIG), *extra)
-        assert "fit_semantic_gaussians" in result.stdout
-        return
-    snakemake(root, target, "--cores", "2", "--configfile", str(TINY_CONFIG), *extra)
+    snakemake(root, target, "--cores", "2", "--configfile", str(TINY_CONFIG))
     base = root / f"results/{tiny_world.split}/{tiny_world.scene}/default"
     for name in ("gaussians.pt", "gaussians.ply", "map_quality.csv", "map_quality.png", "map_stats.json"):
         assert (base / name).stat().st_size > 0

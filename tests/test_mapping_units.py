@@ -358,9 +358,7 @@ def test_config_section_matches_the_dataclass_defaults():
 
     from steps import config as cfg
 
-    schema = yaml.safe_load(cfg.SCHEMA_PATH.read_text())
-    if "mapping" not in schema["properties"]:
-        pytest.skip("the mapping section is not in the config schema yet")
+    assert "mapping" in yaml.safe_load(cfg.SCHEMA_PATH.read_text())["properties"]
     assert mapping_params(cfg.validate({})) == MappingParams()
-    if "mapping" in (yaml.safe_load(cfg.DEFAULT_CONFIG_PATH.read_text()) or {}):
-        assert mapping_params(cfg.load()) == MappingParams()
+    assert "mapping" in yaml.safe_load(cfg.DEFAULT_CONFIG_PATH.read_text())
+    assert mapping_params(cfg.load()) == MappingParams()

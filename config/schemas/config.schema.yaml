@@ -142,6 +142,93 @@ properties:
           min_translation: {type: number, minimum: 0, default: 0.4}
           min_rotation: {type: number, minimum: 0, default: 50.0}
       compression_level: {type: integer, minimum: 0, maximum: 9, default: 4}
+  mapping:
+    type: object
+    additionalProperties: false
+    default: {}
+    description: Semantic Gaussian construction (docs/mapping.md)
+    properties:
+      downsample: {type: integer, minimum: 1, maximum: 64, default: 4, description: sensor pixels per mapping pixel per axis}
+      keyframe_every: {type: integer, minimum: 1, default: 1}
+      holdout_every: {type: integer, minimum: 0, default: 8, not: {const: 1}, description: "held-out candidates i % m == m // 2; 0 = none"}
+      holdout_min_coverage: {type: number, minimum: 0, maximum: 1, default: 0.98}
+      holdout_min_valid: {type: number, minimum: 0, maximum: 1, default: 0.5}
+      min_valid_fraction: {type: number, minimum: 0, maximum: 1, default: 0.05}
+      max_frames: {type: integer, minimum: 0, default: 0, description: "0 = all frames"}
+      iterations: {type: integer, minimum: 0, default: 30}
+      first_iterations: {type: integer, minimum: 0, default: 80}
+      window_size: {type: integer, minimum: 1, default: 8}
+      window_selection: {enum: [overlap, recent], default: overlap}
+      current_frame_share: {type: number, minimum: 0, maximum: 1, default: 0.3}
+      final_iterations: {type: integer, minimum: 0, default: 600}
+      semantic_every: {type: integer, minimum: 1, default: 2}
+      near: {type: number, minimum: 0, default: 0.01, description: metres}
+      overlap_pixels: {type: integer, minimum: 1, default: 400}
+      adam_eps: {type: number, exclusiveMinimum: 0, default: 1.0e-15}
+      max_loss: {type: number, exclusiveMinimum: 0, default: 50.0}
+      seed: {type: integer, minimum: 0, default: 0}
+      device: {enum: [auto, cpu, cuda], default: auto}
+      eval_train_frames: {type: integer, minimum: 0, default: 16}
+      figure_frames: {type: integer, minimum: 0, default: 4}
+      loss:
+        type: object
+        additionalProperties: false
+        default: {}
+        properties:
+          colour: {type: number, minimum: 0, default: 0.5}
+          colour_l1_share: {type: number, minimum: 0, maximum: 1, default: 0.8}
+          depth: {type: number, minimum: 0, default: 1.0}
+          semantic: {type: number, minimum: 0, default: 0.05}
+          colour_mask: {enum: [valid_depth, all], default: valid_depth}
+      lr:
+        type: object
+        additionalProperties: false
+        default: {}
+        properties:
+          means: {type: number, minimum: 0, default: 5.0e-4}
+          colours: {type: number, minimum: 0, default: 2.5e-3}
+          logit_opacities: {type: number, minimum: 0, default: 0.05}
+          log_radii: {type: number, minimum: 0, default: 5.0e-3}
+          semantic_logits: {type: number, minimum: 0, default: 0.02}
+      densify:
+        type: object
+        additionalProperties: false
+        default: {}
+        properties:
+          silhouette_threshold: {type: number, minimum: 0, maximum: 1, default: 0.5}
+          depth_error_factor: {type: number, minimum: 0, default: 50.0}
+          depth_error_cap: {type: number, exclusiveMinimum: 0, default: 0.04, description: "metres; .inf = the paper's mask"}
+          pixel_stride: {type: integer, minimum: 1, maximum: 16, default: 1}
+          init_opacity: {type: number, exclusiveMinimum: 0, exclusiveMaximum: 1, default: 0.5}
+          init_label_logit: {type: number, default: 3.0}
+      segmentation:
+        type: object
+        additionalProperties: false
+        default: {}
+        properties:
+          source: {enum: [gt, noisy, maskrcnn], default: gt}
+          seed: {type: integer, minimum: 0, default: 0}
+          noise:
+            type: object
+            additionalProperties: false
+            default: {}
+            properties:
+              boundary_px: {type: integer, minimum: 0, maximum: 50, default: 3}
+              miss_rate: {type: number, minimum: 0, maximum: 1, default: 0.1}
+              spurious_rate: {type: number, minimum: 0, default: 0.2}
+              spurious_size: {$ref: "#/definitions/range_number", default: [0.05, 0.15]}
+              confusion_rate: {type: number, minimum: 0, maximum: 1, default: 0.1}
+          maskrcnn:
+            type: object
+            additionalProperties: false
+            default: {}
+            properties:
+              weights: {type: string, default: data/weights/maskrcnn_resnet50_fpn_coco.pth}
+              score_threshold: {type: number, minimum: 0, maximum: 1, default: 0.6}
+              mask_threshold: {type: number, minimum: 0, maximum: 1, default: 0.5}
+              min_size: {type: integer, minimum: 32, default: 480}
+              max_size: {type: integer, minimum: 32, default: 640}
+              device: {enum: [auto, cpu, cuda], default: auto}
   variants:
     type: object
     default: {}
