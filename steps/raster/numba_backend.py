@@ -73,7 +73,7 @@ def build_plan(means: np.ndarray, log_radii: np.ndarray, logits: np.ndarray,
     keys = depths.view(np.uint32 if means.dtype == np.float32 else np.uint64)
     tile_start, entry_splat, splat_start, entry_slot = nk.bin_tiles(boxes, visible, keys,
                                                                     n_tiles_x, n_tiles_y,
-                                                                    4 * threads)
+                                                                    threads)
     tile_order = nk.interleaved_tiles(n_tiles_x * n_tiles_y, threads)
     return _Plan(tab, feats, tile_start, entry_splat, splat_start, entry_slot, tile_order,
                  n_tiles_x, nk.N_BASE + n_sem, radii2d)

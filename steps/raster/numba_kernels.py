@@ -283,14 +283,17 @@ def project_backward(means, log_radii, logits, sem_logits, cam, near, grads, g_m
 
 
 @njit(**_OPTS)
-def _radix_sort_pairs(keys, vals, tmp_keys, tmp_vals, n_bytes):  # pragma: no cover - compiled
-    """Stable in-place sort of (keys, vals) by unsigned keys of ``n_bytes`` bytes: LSD radix,
-    8-bit digits, passes whose digit is the same for every key skipped."""
+def _radix_sort_by_key(keys, vals, vals2, n_bytes):  # pragma: no cover - compiled
+    """Stable in-place sort of (keys, vals, vals2) by unsigned keys of ``n_bytes`` bytes: LSD
+    radix, 8-bit digits, passes whose digit is the same for every key skipped."""
     n = keys.shape[0]
     if n < 2:
         return
     count = np.empty(257, np.int64)
-    src_k, src_v, dst_k, dst_v = keys, vals, tmp_keys, tmp_vals
+    src_k, src_v, src_w = keys, vals, vals2
+    dst_k = np.empty_like(keys)
+    dst_v = np.empty_like(vals)
+    dst_w = np.empty_like(vals2)
     for byte in range(n_bytes):
         shift = 8 * byte
         count[:] = 0
@@ -306,10 +309,12 @@ def _radix_sort_pairs(keys, vals, tmp_keys, tmp_vals, n_bytes):  # pragma: no co
             count[d] = pos + 1
             dst_k[pos] = src_k[j]
             dst_v[pos] = src_v[j]
-        src_k, src_v, dst_k, dst_v = dst_k, dst_v, src_k, src_v
+            dst_w[pos] = src_w[j]
+        src_k, src_v, src_w, dst_k, dst_v, dst_w = dst_k, dst_v, dst_w, src_k, src_v, src_w
     if src_k is not keys:
         keys[:] = src_k
         vals[:] = src_v
+        vals2[:] = src_w
 
 
 @njit(parallel=True, **_OPTS)
@@ -352,6 +357,7 @@ def bin_tiles(boxes, visible, depth_keys, n_tiles_x, n_tiles_y, n_chunks):  # pr
     splat_start = np.cumsum(per_splat)
     entry_splat = np.empty(total, np.int32)
     entry_key = np.empty(total, depth_keys.dtype)
+    entry_slot = np.empty(total, np.int32)
     n_bytes = depth_keys.itemsize
     for c in prange(n_chunks):  # entries in index order inside each tile
         for i in range(c * chunk, min(n, (c + 1) * chunk)):
@@ -361,6 +367,7 @@ def bin_tiles(boxes, visible, depth_keys, n_tiles_x, n_tiles_y, n_chunks):  # pr
             tx1 = boxes[i, 1] >> TILE_W_BITS
             ty0 = boxes[i, 2] >> TILE_H_BITS
             ty1 = boxes[i, 3] >> TILE_H_BITS
+            slot = splat_start[i]
             for ty in range(ty0, ty1 + 1):
                 for tx in range(tx0, tx1 + 1):
                     t = ty * n_tiles_x + tx
@@ -368,21 +375,12 @@ def bin_tiles(boxes, visible, depth_keys, n_tiles_x, n_tiles_y, n_chunks):  # pr
                     offsets[c, t] = e + 1
                     entry_splat[e] = i
                     entry_key[e] = depth_keys[i]
-    entry_slot = np.empty(total, np.int64)
+                    entry_slot[e] = slot
+                    slot += 1
     for t in prange(n_tiles):  # stable sort by depth: ties keep the index order
         e0 = tile_start[t]
         e1 = tile_start[t + 1]
-        _radix_sort_pairs(entry_key[e0:e1], entry_splat[e0:e1],
-                          np.empty(e1 - e0, depth_keys.dtype), np.empty(e1 - e0, np.int32),
-                          n_bytes)
-        tx = t % n_tiles_x
-        ty = t // n_tiles_x
-        for e in range(e0, e1):
-            i = entry_splat[e]
-            tx0 = boxes[i, 0] >> TILE_W_BITS
-            tx1 = boxes[i, 1] >> TILE_W_BITS
-            ty0 = boxes[i, 2] >> TILE_H_BITS
-            entry_slot[e] = splat_start[i] + (ty - ty0) * (tx1 - tx0 + 1) + (tx - tx0)
+        _radix_sort_by_key(entry_key[e0:e1], entry_splat[e0:e1], entry_slot[e0:e1], n_bytes)
     return tile_start, entry_splat, splat_start, entry_slot
 
 
