@@ -139,7 +139,7 @@ _OPTS_IEEE = dict(cache=True, error_model="numpy", nogil=True)  # no fastmath: I
 
 @njit(inline="always", **_OPTS_IEEE)
 def _cull_row(i, u, v, r, o, z, f0, f1, f2, f3, width, height, near, cutoff, alpha_min,
-              log_amin, min_radius, tab, boxes):  # pragma: no cover - compiled
+              log_amin, o_faint, min_radius, tab, boxes):  # pragma: no cover - compiled
     """Visibility of splat i, its pixel box [x0, x1] x [y0, y1] where it can reach
     alpha >= alpha_min inside the cutoff, and its table row (see T_*)."""
     ok = (z > near) and (r >= min_radius) and (o >= alpha_min)
@@ -152,7 +152,7 @@ def _cull_row(i, u, v, r, o, z, f0, f1, f2, f3, width, height, near, cutoff, alp
         # alpha >= alpha_min needs |d|^2 <= 2 r^2 log(o / alpha_min): a tighter box for faint
         # splats; the per-pixel tests stay the exact criterion, the box only has to contain them.
         k2 = cutoff * cutoff
-        if o < alpha_min * math.exp(0.5 * k2):  # (one exp per splat is cheaper than a log)
+        if o < o_faint:  # o_faint = alpha_min exp(cutoff^2 / 2): below it the box shrinks
             k2 = 2.0 * (math.log(o) - log_amin)
         reach = r * math.sqrt(k2) * (1.0 + 1e-5) + 1e-5
         x0 = max(math.ceil(min(max(u - reach - 0.5, -1.0), width + 1.0)), 0)
@@ -229,6 +229,7 @@ def project_and_cull(means, log_radii, logits, colours, sem_logits, cam, width, 
     one = means.dtype.type(1.0)
     focal = means.dtype.type(0.5) * (cam[0] + cam[3])
     log_amin = math.log(alpha_min)
+    o_faint = alpha_min * math.exp(0.5 * cutoff * cutoff)
     for i in prange(means.shape[0]):
         p0, p1, z, zs, xn, yn = _project_one(means, i, cam, near)
         u = cam[0] * xn + cam[1] * yn + cam[2]
@@ -239,8 +240,8 @@ def project_and_cull(means, log_radii, logits, colours, sem_logits, cam, width, 
         radii2d[i] = r
         _softmax_into(sem_logits, i, probs)
         visible[i] = _cull_row(i, u, v, r, o, z, colours[i, 0], colours[i, 1], colours[i, 2], z,
-                               width, height, near, cutoff, alpha_min, log_amin, min_radius, tab,
-                               boxes)
+                               width, height, near, cutoff, alpha_min, log_amin, o_faint,
+                               min_radius, tab, boxes)
 
 
 @njit(parallel=True, **_OPTS_IEEE)
