@@ -97,9 +97,14 @@ def child(spec: dict) -> dict:
     tiny = room_scene(64, n_classes=spec["classes"], seed=1)
     rasterize(tiny.means, tiny.log_radii, tiny.logit_opacities, tiny.colours, camera,
               tiny.semantic_logits if spec["classes"] else None, settings, backend=spec["backend"])
+    import ctypes
     import gc
 
     gc.collect()
+    try:  # hand memory freed while building the scene back to the OS: an honest baseline
+        ctypes.CDLL("libc.so.6").malloc_trim(0)
+    except OSError:
+        pass
     base = _vm_kib("VmRSS")
     Path("/proc/self/clear_refs").write_text("5")  # reset the peak (VmHWM)
     out = step()  # warm-up

@@ -25,7 +25,8 @@ integer sum, which Numba widens to int64, would not), and every float scalar kee
 (an int - float32 expression is float64 in Numba and halves the vector width). pip's Numba has no
 vector ``exp``: float32 kernels use a polynomial, float64 kernels (for checking) ``math.exp``.
 The colour and depth channels are fused into the splat loops; semantic channels get their own
-loops.
+loops. The splat loops are inlined into the tile loops (which share their fast-math flags), and the
+table rows of entries a few steps ahead are prefetched.
 """
 
 from __future__ import annotations
