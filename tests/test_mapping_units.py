@@ -337,7 +337,7 @@ def test_cli_writes_nothing_when_the_optimisation_diverges(tmp_path):
     assert mapping_main(args[:-1] + ["--mapping-json", '{"nonsense": 1}']) == 2
 
 
-@pytest.mark.skipif(not torch.cuda.is_available(), reason="needs CUDA")
+@pytest.mark.skipif(not torch.cuda.is_available(), reason="CUDA is not available on this machine")
 def test_the_same_code_runs_on_cuda(tmp_path):
     obs = tmp_path / "obs.h5"
     _synthetic_store(obs)
