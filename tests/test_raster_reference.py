@@ -146,3 +146,14 @@ def test_reference_gradcheck_float64():
                    (scene.means, scene.log_radii, scene.logit_opacities, scene.colours,
                     scene.semantic_logits))
     assert torch.autograd.gradcheck(f, inputs, eps=1e-6, atol=1e-6, rtol=1e-4)
+
+
+def test_auto_backend_falls_back_to_reference_for_camera_gradients():
+    scene = random_scene(20, seed=1, width=16)
+    cam = pinhole_camera(16, 12)
+    pose = cam.world_to_camera.clone().requires_grad_()
+    out = rasterize(scene.means, scene.log_radii, scene.logit_opacities, scene.colours,
+                    Camera(cam.intrinsics, pose, 16, 12), backend="auto")
+    assert out.backend == "reference"
+    (out.colour.sum() + out.depth.sum()).backward()
+    assert pose.grad is not None and torch.isfinite(pose.grad).all() and pose.grad.abs().sum() > 0

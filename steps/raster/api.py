@@ -87,11 +87,17 @@ def rasterize(
     """Render colour, depth, silhouette and semantics of isotropic Gaussians, differentiably.
 
     Gradients flow to ``means``, ``log_radii``, ``logit_opacities``, ``colours`` and
-    ``semantic_logits``. ``backend="auto"`` takes the CUDA path for CUDA tensors, the Numba kernels
-    on the CPU (the reference if Numba is missing). All backends agree to float rounding.
+    ``semantic_logits`` (and, on the reference backend, to the camera). ``backend="auto"`` takes
+    the CUDA path for CUDA tensors, the Numba kernels on the CPU (the reference if Numba is
+    missing, the camera requires gradients or the dtype is not float32/float64). All backends
+    agree to float rounding.
     """
     _validate(means, log_radii, logit_opacities, colours, semantic_logits, camera, settings)
     name = resolve_backend(backend, means.device)
+    if backend == "auto" and name == "numba" and (
+            camera.intrinsics.requires_grad or camera.world_to_camera.requires_grad
+            or means.dtype not in (torch.float32, torch.float64)):
+        name = "reference"  # camera gradients and other dtypes: only the reference has them
     outs = []
     for b in range(camera.batch_size):
         cam = camera.view(b)

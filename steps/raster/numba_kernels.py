@@ -6,8 +6,8 @@ by (depth, index), which is the order of a global stable depth sort (there is no
 inside tiles needs no gather of the splat table).
 A tile is composited by one thread, splat after splat, over the tile rows the splat's box covers.
 Per-pixel state lives in flat per-tile arrays indexed q = row * TILE_W + column, so that the rows of
-one splat form one contiguous run of q that LLVM vectorises (runs are padded to an even number of
-rows: 16 lanes, one iteration of the 2 x 8-lane AVX2 loop body, never a scalar remainder).
+one splat form one contiguous run of q that LLVM vectorises; a tile row is one 8-lane AVX2 vector,
+so a run is a whole number of vector iterations and never reaches the scalar remainder loop.
 
 Gradients are written once per entry (no two threads ever write the same place) and summed per
 splat afterwards in a fixed order: results are deterministic and do not depend on the number of
@@ -45,7 +45,8 @@ TILE_PIXELS = TILE_W * TILE_H
 TILE_W_BITS = TILE_W.bit_length() - 1  # tile sizes are powers of two
 TILE_H_BITS = TILE_H.bit_length() - 1
 SLOT = TILE_PIXELS + 24  # stride of the per-pixel slots of a tile state: 1120 bytes, so that no two
-# slots sit a multiple of 4 KiB apart (4K aliasing between loads and stores stalled the loops)
+# slots sit a multiple of 4 KiB apart (a guard against 4K aliasing of loads and stores; it made no
+# measurable difference on the development machine)
 # The per-splat table, one 64-byte row per splat so that a tile reads one cache line per entry:
 # centre u, v; s = 1 / (2 r^2); cut2 = (cutoff r)^2; opacity; r; colour and depth; box rows y0, y1.
 T_U, T_V, T_S, T_CUT2, T_O, T_R, T_F0, T_Y0, T_Y1 = 0, 1, 2, 3, 4, 5, 6, 10, 11
