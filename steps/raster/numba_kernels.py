@@ -470,13 +470,32 @@ def _forward_splat(st, q0, nq, u, v, s, cut2, o, alpha_max, alpha_min, t_min, k,
 
 @njit(fastmath=_REASSOC, inline="always", **_OPTS)
 def _accumulate(sem, st, q0, nq, feats, i):  # pragma: no cover - compiled
-    """sem[f] += weight * feats[i, N_BASE + f] over the run, for the semantic channels."""
+    """sem[f] += weight * feats[i, N_BASE + f] over the run, for the semantic channels, four
+    channels per loop where possible (a one-channel loop body is so small that LLVM unrolls it
+    four times, and short runs then end up in the scalar remainder)."""
     b = np.uint64(q0)
-    for f in range(feats.shape[1] - N_BASE):
+    n_sem = feats.shape[1] - N_BASE
+    f = 0
+    while f + 4 <= n_sem:
+        v0 = feats[i, N_BASE + f]
+        v1 = feats[i, N_BASE + f + 1]
+        v2 = feats[i, N_BASE + f + 2]
+        v3 = feats[i, N_BASE + f + 3]
+        base = np.uint64(f * SLOT) + b
+        for j in range(nq):
+            w = st[_at(S_WEIGHT, b + np.uint64(j))]
+            p = base + np.uint64(j)
+            sem[p] += w * v0
+            sem[p + np.uint64(SLOT)] += w * v1
+            sem[p + np.uint64(2 * SLOT)] += w * v2
+            sem[p + np.uint64(3 * SLOT)] += w * v3
+        f += 4
+    while f < n_sem:
         fv = feats[i, N_BASE + f]
         base = np.uint64(f * SLOT) + b
         for j in range(nq):
             sem[base + np.uint64(j)] += st[_at(S_WEIGHT, b + np.uint64(j))] * fv
+        f += 1
 
 
 @njit(fastmath=_REASSOC, inline="always", **_OPTS)
@@ -571,21 +590,68 @@ def _backward_splat(st, q0, nq, u, v, s, cut2, o, alpha_max, alpha_min, k, f0, f
 
 
 @njit(fastmath=_REASSOC, inline="always", **_OPTS)
-def _backward_features(sem, sem_grad, st, q0, nq, fv, f):  # pragma: no cover - compiled
-    """Semantic channel f: dL/df_i (returned), its dL/dalpha share (into S_D), blend ``sem``."""
+def _backward_features(sem, sem_grad, st, q0, nq, feats, i, out, e):  # pragma: no cover
+    """Semantic channels: dL/df_i into out[e, N_GEOM_GRADS + N_BASE + f], their dL/dalpha share
+    into S_D, and the blends behind the splat (``sem``) updated; four channels per loop."""
     b = np.uint64(q0)
-    base = np.uint64(f * SLOT) + b
-    g_sum = st.dtype.type(0.0)
-    for j in range(nq):
-        q = b + np.uint64(j)
-        p = base + np.uint64(j)
-        a = st[_at(S_A, q)]
-        gr = sem_grad[p]
-        behind = sem[p]
-        st[_at(S_D, q)] += (fv - behind) * gr
-        g_sum += a * st[_at(S_T, q)] * gr
-        sem[p] = behind + a * (fv - behind)
-    return g_sum
+    zero = st.dtype.type(0.0)
+    n_sem = feats.shape[1] - N_BASE
+    o1 = np.uint64(SLOT)
+    o2 = np.uint64(2 * SLOT)
+    o3 = np.uint64(3 * SLOT)
+    f = 0
+    while f + 4 <= n_sem:
+        v0 = feats[i, N_BASE + f]
+        v1 = feats[i, N_BASE + f + 1]
+        v2 = feats[i, N_BASE + f + 2]
+        v3 = feats[i, N_BASE + f + 3]
+        base = np.uint64(f * SLOT) + b
+        s0 = zero
+        s1 = zero
+        s2 = zero
+        s3 = zero
+        for j in range(nq):
+            q = b + np.uint64(j)
+            p = base + np.uint64(j)
+            a = st[_at(S_A, q)]
+            at = a * st[_at(S_T, q)]
+            g0 = sem_grad[p]
+            g1 = sem_grad[p + o1]
+            g2 = sem_grad[p + o2]
+            g3 = sem_grad[p + o3]
+            h0 = sem[p]
+            h1 = sem[p + o1]
+            h2 = sem[p + o2]
+            h3 = sem[p + o3]
+            st[_at(S_D, q)] += (v0 - h0) * g0 + (v1 - h1) * g1 + (v2 - h2) * g2 + (v3 - h3) * g3
+            s0 += at * g0
+            s1 += at * g1
+            s2 += at * g2
+            s3 += at * g3
+            sem[p] = h0 + a * (v0 - h0)
+            sem[p + o1] = h1 + a * (v1 - h1)
+            sem[p + o2] = h2 + a * (v2 - h2)
+            sem[p + o3] = h3 + a * (v3 - h3)
+        out[e, N_GEOM_GRADS + N_BASE + f] = s0
+        out[e, N_GEOM_GRADS + N_BASE + f + 1] = s1
+        out[e, N_GEOM_GRADS + N_BASE + f + 2] = s2
+        out[e, N_GEOM_GRADS + N_BASE + f + 3] = s3
+        f += 4
+    while f < n_sem:
+        fv = feats[i, N_BASE + f]
+        base = np.uint64(f * SLOT) + b
+        g_sum = zero
+        for j in range(nq):
+            q = b + np.uint64(j)
+            p = base + np.uint64(j)
+            a = st[_at(S_A, q)]
+            gr = sem_grad[p]
+            behind = sem[p]
+            st[_at(S_D, q)] += (fv - behind) * gr
+            g_sum += a * st[_at(S_T, q)] * gr
+            sem[p] = behind + a * (fv - behind)
+        out[e, N_GEOM_GRADS + N_BASE + f] = g_sum
+        f += 1
 
 
 @njit(fastmath=_REASSOC, inline="always", **_OPTS)
@@ -791,9 +857,7 @@ def backward_tiles(tab, feats, tile_start, entry_splat, entry_slot, tile_order, 
             slot_grads[slot, N_GEOM_GRADS + 2] = s2
             slot_grads[slot, N_GEOM_GRADS + 3] = s3
             if keep:
-                for f in range(n_sem):
-                    slot_grads[slot, N_GEOM_GRADS + N_BASE + f] = _backward_features(
-                        sem, sem_grad, st, q0, nq, feats[i, N_BASE + f], f)
+                _backward_features(sem, sem_grad, st, q0, nq, feats, i, slot_grads, slot)
                 sx, sy, sd, so = _backward_geometry(st, q0, nq, u, v, o)
             two_s = s + s
             slot_grads[slot, 0] = two_s * sx  # d/du: dalpha/du = alpha 2 s (x - u)
