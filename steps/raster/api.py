@@ -36,7 +36,8 @@ def _numba_available() -> bool:
 def _render_one(means: Tensor, log_radii: Tensor, logit_opacities: Tensor, colours: Tensor,
                 semantic_logits: Tensor | None, camera: Camera, settings: RasterSettings,
                 backend: str) -> tuple[Tensor, Tensor, Tensor | None, Tensor | None, Tensor, str]:
-    """(features [H, W, 4 + C], transmittance, n_pixels, weight_sum, radii2d, backend used)."""
+    """(features [H, W, 4 + C], transmittance, n_pixels, weight_sum, radii2d of the splats that
+    drew something (0 elsewhere), backend used)."""
     if backend == "numba":
         from .numba_backend import rasterize_numba
 
@@ -53,7 +54,10 @@ def _render_one(means: Tensor, log_radii: Tensor, logit_opacities: Tensor, colou
         image, trans, n_pixels, weight_sum = composite_reference(splats, camera.width,
                                                                  camera.height, settings)
         used = "reference"
-    return image, trans, n_pixels, weight_sum, splats.radii2d.detach(), used
+    radii2d = splats.radii2d.detach()
+    if n_pixels is not None:
+        radii2d = torch.where(n_pixels > 0, radii2d, torch.zeros_like(radii2d))
+    return image, trans, n_pixels, weight_sum, radii2d, used
 
 
 def _validate(means: Tensor, log_radii: Tensor, logit_opacities: Tensor, colours: Tensor,
@@ -105,8 +109,7 @@ def rasterize(
             means, log_radii, logit_opacities, colours, semantic_logits, cam, settings, name)
         stats = None
         if settings.with_stats:
-            stats = GaussianStats(torch.where(n_pixels > 0, radii2d, torch.zeros_like(radii2d)),
-                                  n_pixels, weight_sum)
+            stats = GaussianStats(radii2d, n_pixels, weight_sum)
         outs.append(RenderOutput(
             colour=image[..., COLOUR_SLICE],
             depth=image[..., DEPTH_CHANNEL],

@@ -15,6 +15,7 @@ import torch
 from torch import Tensor
 
 from . import numba_kernels as nk
+from .memory import keep_freed_memory
 from .types import Camera, RasterSettings
 
 
@@ -27,11 +28,16 @@ class _Plan:
     tile_start: np.ndarray  # [T + 1]
     entry_splat: np.ndarray  # [E] int32, sorted front to back inside each tile
     splat_start: np.ndarray  # [N + 1]
+    slot_splat: np.ndarray  # [E] int32, the splat of each slot (splat-major order)
     entry_slot: np.ndarray  # [E], position of each entry in splat-major order
     tile_order: np.ndarray  # [T]
     n_tiles_x: int
     n_feat: int
     radii2d: np.ndarray  # [N] projected radii
+
+
+def _threads() -> int:
+    return max(numba.get_num_threads(), 1)
 
 
 def _numpy(t: Tensor, dtype: torch.dtype) -> np.ndarray:
@@ -66,17 +72,16 @@ def build_plan(means: np.ndarray, log_radii: np.ndarray, logits: np.ndarray,
     feats = np.empty((n, 0), means.dtype)
     if n_sem > 0:  # full features are needed only for the semantic channels
         feats = np.concatenate([tab[:, nk.T_F0:nk.T_F0 + nk.N_BASE], probs], axis=1)
-    threads = max(numba.get_num_threads(), 1)
+    threads = _threads()
     n_tiles_x = -(-width // nk.TILE_W)
     n_tiles_y = -(-height // nk.TILE_H)
     # Visible depths are > near >= 0: their bit patterns order like the values.
     keys = depths.view(np.uint32 if means.dtype == np.float32 else np.uint64)
-    tile_start, entry_splat, splat_start, entry_slot = nk.bin_tiles(boxes, visible, keys,
-                                                                    n_tiles_x, n_tiles_y,
-                                                                    threads)
+    tile_start, entry_splat, splat_start, slot_splat, entry_slot = nk.bin_tiles(
+        boxes, visible, keys, n_tiles_x, n_tiles_y, threads)
     tile_order = nk.interleaved_tiles(n_tiles_x * n_tiles_y, threads)
-    return _Plan(tab, feats, tile_start, entry_splat, splat_start, entry_slot, tile_order,
-                 n_tiles_x, nk.N_BASE + n_sem, radii2d)
+    return _Plan(tab, feats, tile_start, entry_splat, splat_start, slot_splat, entry_slot,
+                 tile_order, n_tiles_x, nk.N_BASE + n_sem, radii2d)
 
 
 def rasterize_numba(
@@ -89,7 +94,8 @@ def rasterize_numba(
     settings: RasterSettings,
 ) -> tuple[Tensor, Tensor, Tensor, Tensor, Tensor]:
     """Render one camera: (features [H, W, 4 + C], transmittance [H, W], n_pixels [N] int32,
-    weight_sum [N], radii2d [N]); the last three are detached statistics."""
+    weight_sum [N], radii2d [N] (0 where the splat drew nothing)); the last three are detached
+    statistics."""
     if camera.intrinsics.requires_grad or camera.world_to_camera.requires_grad:
         raise ValueError("the numba backend does not differentiate the camera; "
                          "use backend='reference' for camera gradients")
@@ -97,6 +103,7 @@ def rasterize_numba(
         raise TypeError(f"the numba backend renders float32 or float64, not {means.dtype}")
     if semantic_logits is None:
         semantic_logits = means.new_zeros(means.shape[0], 0)
+    keep_freed_memory()
     return _NumbaRaster.apply(means, log_radii, logit_opacities, colours, semantic_logits,
                               camera_vector(camera, means.dtype), camera.width, camera.height,
                               settings)
@@ -127,7 +134,9 @@ class _NumbaRaster(torch.autograd.Function):
                          out_trans, out_last, entry_hits, slot_hits, slot_wsum)
         hits = np.empty(n, np.int32)
         wsum = np.empty(n, np_dtype)
-        nk.sum_stats(slot_hits, slot_wsum, plan.splat_start, hits, wsum)
+        drawn_radii = np.empty(n, np_dtype)
+        nk.sum_stats(slot_hits, slot_wsum, plan.slot_splat, plan.splat_start, plan.radii2d,
+                     _threads(), hits, wsum, drawn_radii)
         ctx.plan = plan
         ctx.arrays = arrays
         ctx.cam = cam
@@ -136,7 +145,7 @@ class _NumbaRaster(torch.autograd.Function):
         ctx.settings = settings
         ctx.size = (width, height)
         ctx.shapes = (log_radii.shape, logit_opacities.shape)
-        stats = (torch.from_numpy(hits), torch.from_numpy(wsum), torch.from_numpy(plan.radii2d))
+        stats = (torch.from_numpy(hits), torch.from_numpy(wsum), torch.from_numpy(drawn_radii))
         ctx.mark_non_differentiable(*stats)
         return (torch.from_numpy(out_feat), torch.from_numpy(out_trans.copy()), *stats)
 
@@ -165,7 +174,7 @@ class _NumbaRaster(torch.autograd.Function):
         means, log_radii, logits, colours, sem_logits = ctx.arrays
         n = means.shape[0]
         splat_grads = np.empty((n, nk.N_GEOM_GRADS + plan.n_feat), np_dtype)
-        nk.sum_slots(slot_grads, plan.splat_start, splat_grads)
+        nk.sum_slots(slot_grads, plan.slot_splat, plan.splat_start, _threads(), splat_grads)
         g_means = np.empty_like(means)
         g_lr = np.empty_like(log_radii)
         g_lo = np.empty_like(logits)

@@ -326,7 +326,8 @@ def bin_tiles(boxes, visible, depth_keys, n_tiles_x, n_tiles_y, n_chunks):  # pr
 
     ``depth_keys`` are unsigned keys that order like the depths (the bit patterns of positive
     float depths). Returns tile_start [T + 1], entry_splat [E] (input index of each entry's splat),
-    splat_start [N + 1] and entry_slot [E]: where each entry's per-entry outputs go in
+    splat_start [N + 1], slot_splat [E] (the splat of each slot) and entry_slot [E]: where each
+    entry's per-entry outputs go in
     splat-major order (splat i owns slots splat_start[i] .. splat_start[i + 1] - 1, tile by
     tile), so that the per-splat sums read contiguous memory. Splats are counted and placed by
     ``n_chunks`` contiguous chunks in parallel; the result does not depend on ``n_chunks``."""
@@ -361,6 +362,7 @@ def bin_tiles(boxes, visible, depth_keys, n_tiles_x, n_tiles_y, n_chunks):  # pr
     entry_splat = np.empty(total, np.int32)
     entry_key = np.empty(total, depth_keys.dtype)
     entry_slot = np.empty(total, np.int32)
+    slot_splat = np.empty(total, np.int32)
     n_bytes = depth_keys.itemsize
     for c in prange(n_chunks):  # entries in index order inside each tile
         for i in range(c * chunk, min(n, (c + 1) * chunk)):
@@ -379,12 +381,13 @@ def bin_tiles(boxes, visible, depth_keys, n_tiles_x, n_tiles_y, n_chunks):  # pr
                     entry_splat[e] = i
                     entry_key[e] = depth_keys[i]
                     entry_slot[e] = slot
+                    slot_splat[slot] = i
                     slot += 1
     for t in prange(n_tiles):  # stable sort by depth: ties keep the index order
         e0 = tile_start[t]
         e1 = tile_start[t + 1]
         _radix_sort_by_key(entry_key[e0:e1], entry_splat[e0:e1], entry_slot[e0:e1], n_bytes)
-    return tile_start, entry_splat, splat_start, entry_slot
+    return tile_start, entry_splat, splat_start, slot_splat, entry_slot
 
 
 @njit(**_OPTS)
@@ -867,25 +870,43 @@ def backward_tiles(tab, feats, tile_start, entry_splat, entry_slot, tile_order, 
 
 
 @njit(parallel=True, **_OPTS)
-def sum_slots(slot_values, splat_start, out):  # pragma: no cover - compiled
-    """out[i] = sum of splat i's slots (its entries, tile by tile); 0 for splats without any."""
+def sum_slots(slot_values, slot_splat, splat_start, n_chunks, out):  # pragma: no cover
+    """out[i] = sum of splat i's slots (its entries, tile by tile, in that order); 0 for splats
+    without any. One flat pass over the slots per chunk of splats: a loop per splat would
+    mispredict its short, irregular trip count once or twice per splat."""
+    n = splat_start.shape[0] - 1
     n_col = slot_values.shape[1]
-    for i in prange(splat_start.shape[0] - 1):
-        for c in range(n_col):
-            out[i, c] = 0.0
-        for j in range(splat_start[i], splat_start[i + 1]):
-            for c in range(n_col):
-                out[i, c] += slot_values[j, c]
+    n_chunks = max(1, min(n_chunks, n))
+    chunk = (n + n_chunks - 1) // n_chunks
+    for c in prange(n_chunks):
+        i0 = min(n, c * chunk)
+        i1 = min(n, (c + 1) * chunk)
+        for i in range(i0, i1):
+            for k in range(n_col):
+                out[i, k] = 0.0
+        for j in range(splat_start[i0], splat_start[i1]):
+            i = slot_splat[j]
+            for k in range(n_col):
+                out[i, k] += slot_values[j, k]
 
 
 @njit(parallel=True, **_OPTS)
-def sum_stats(slot_hits, slot_wsum, splat_start, hits, wsum):  # pragma: no cover - compiled
-    """Per-splat pixel count and weight sum (tile by tile)."""
-    for i in prange(splat_start.shape[0] - 1):
-        h = 0
-        w = 0.0
-        for j in range(splat_start[i], splat_start[i + 1]):
-            h += slot_hits[j]
-            w += slot_wsum[j]
-        hits[i] = h
-        wsum[i] = w
+def sum_stats(slot_hits, slot_wsum, slot_splat, splat_start, radii2d, n_chunks, hits, wsum,
+              drawn_radii):  # pragma: no cover - compiled
+    """Per-splat pixel count and weight sum (tile by tile), and radii2d where the splat drew
+    something (0 elsewhere); flat passes as in :func:`sum_slots`."""
+    n = splat_start.shape[0] - 1
+    n_chunks = max(1, min(n_chunks, n))
+    chunk = (n + n_chunks - 1) // n_chunks
+    for c in prange(n_chunks):
+        i0 = min(n, c * chunk)
+        i1 = min(n, (c + 1) * chunk)
+        for i in range(i0, i1):
+            hits[i] = 0
+            wsum[i] = 0.0
+        for j in range(splat_start[i0], splat_start[i1]):
+            i = slot_splat[j]
+            hits[i] += slot_hits[j]
+            wsum[i] += slot_wsum[j]
+        for i in range(i0, i1):
+            drawn_radii[i] = radii2d[i] if hits[i] > 0 else 0.0
