@@ -293,3 +293,21 @@ def test_camera_gradients_are_refused():
     with pytest.raises(ValueError, match="camera"):
         rasterize(scene.means, scene.log_radii, scene.logit_opacities, scene.colours, cam,
                   backend="numba")
+
+
+def test_float32_exp_polynomial_accuracy():
+    """fexp (the float32 falloff) against exp: the accuracy its docstring promises where alpha is
+    drawn, positive and never NaN far below (those lanes are masked by selects)."""
+    @numba.njit
+    def fexp_all(x):
+        out = np.empty_like(x)
+        for i in range(x.shape[0]):
+            out[i] = nk.fexp(x[i])
+        return out
+
+    for lo, hi, tol in ((-4.5, 0.0, 1.1e-6), (-5.5, -4.5, 5e-6)):
+        x = np.linspace(lo, hi, 200001).astype(np.float32)
+        rel = fexp_all(x).astype(np.float64) / np.exp(x.astype(np.float64)) - 1.0
+        assert np.abs(rel).max() < tol, (lo, hi, np.abs(rel).max())
+    far = fexp_all(np.array([-20.0, -1e3, -1e8, -np.inf], np.float32))
+    assert np.all(far > 0) and not np.any(np.isnan(far))

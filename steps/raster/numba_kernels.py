@@ -56,16 +56,19 @@ N_BASE = 4  # feature channels fused into the splat loops (colour, depth); alway
 
 _REASSOC = {"contract", "nsz", "reassoc"}
 _OPTS = dict(cache=True, error_model="numpy", nogil=True)
-_EXP_SCALE = math.exp(-2.5)
+_EXP_CENTRE = -2.25  # fexp is accurate around [-4.5, 0]: the falloff inside the 3-sigma cutoff
+_EXP_SCALE = math.exp(_EXP_CENTRE)
 
 
 @njit(fastmath=_REASSOC, **_OPTS)
 def fexp(x):  # pragma: no cover - compiled
-    """exp(x) for x in [-5, 0] (clamped below) as p(x / 8)^8, p the degree-7 Taylor polynomial of
-    exp around -5/16 (scaled by e^(5/16)); relative error < 1e-6, 13 vector operations."""
-    t = max(x, np.float32(-5.0)) * np.float32(0.125) + np.float32(0.3125)
-    p = np.float32(1.0 / 5040.0)
-    p = p * t + np.float32(1.0 / 720.0)
+    """exp(x) for x <= 0 as p(x / 8 + 9/32)^8 e^(-9/4), p the degree-6 Taylor polynomial of exp:
+    relative error < 1.1e-6 on [-4.5, 0] (the falloff inside the default 3-sigma cutoff), < 5e-6
+    down to -5.5 (where alpha = 1/255 for opaque splats); 11 vector operations. Further below it
+    stays positive (even-degree Taylor polynomials of exp have no real roots) and may overflow to
+    inf: callers mask those lanes with selects, never by multiplying by 0."""
+    t = x * np.float32(0.125) + np.float32(-_EXP_CENTRE / 8.0)
+    p = np.float32(1.0 / 720.0)
     p = p * t + np.float32(1.0 / 120.0)
     p = p * t + np.float32(1.0 / 24.0)
     p = p * t + np.float32(1.0 / 6.0)
@@ -437,9 +440,10 @@ def _alpha(dx, dy, s, cut2, o, alpha_max, alpha_min):  # pragma: no cover - comp
 
 @njit(fastmath=_REASSOC, inline="always", **_OPTS)
 def _forward_splat(st, q0, nq, u, v, s, cut2, o, alpha_max, alpha_min, t_min, k, f0, f1, f2,
-                   f3):  # pragma: no cover - compiled
+                   f3, keep_weight):  # pragma: no cover - compiled
     """Blend one splat into the tile state (colour and depth included); returns (pixels it
-    reached, its summed weight) and leaves its weights in the S_WEIGHT slot.
+    reached, its summed weight) and, with ``keep_weight`` (semantic channels follow), leaves its
+    weights in the S_WEIGHT slot.
 
     S_TRANS holds T of live pixels and -T of finished ones (the sign is the stop flag), S_LAST
     the index of the last splat drawn (as a float)."""
@@ -459,7 +463,8 @@ def _forward_splat(st, q0, nq, u, v, s, cut2, o, alpha_max, alpha_min, t_min, k,
         inc = ok & (t_next >= t_min)
         stop = ok & (t_next < t_min)
         w = a * t if inc else zero
-        st[_at(S_WEIGHT, q)] = w
+        if keep_weight:  # loop-invariant: LLVM unswitches it
+            st[_at(S_WEIGHT, q)] = w
         st[_at(S_TRANS, q)] = t_next if inc else (-t if stop else t)
         st[_at(S_LAST, q)] = k if inc else lq
         st[_at(S_ACC, q)] += w * f0
@@ -766,7 +771,8 @@ def forward_tiles(tab, feats, tile_start, entry_splat, entry_slot, tile_order, w
             hits, wsum = _forward_splat(st, q0, nq, tab[i, T_U] - fox, tab[i, T_V] - foy,
                                         tab[i, T_S], tab[i, T_CUT2], tab[i, T_O], alpha_max,
                                         alpha_min, t_min, tab.dtype.type(k), tab[i, T_F0],
-                                        tab[i, T_F0 + 1], tab[i, T_F0 + 2], tab[i, T_F0 + 3])
+                                        tab[i, T_F0 + 1], tab[i, T_F0 + 2], tab[i, T_F0 + 3],
+                                        n_sem > 0)
             if n_sem > 0 and hits > 0:
                 _accumulate(sem, st, q0, nq, feats, i)
             entry_hits[e0 + k] = np.int32(hits)
