@@ -14,7 +14,9 @@ the kernels loaded.
     python bench/bench_raster.py --skip-reference 500000@640x480 --wait-quiet 120
 
 On a shared machine other processes distort the times; ``--wait-quiet S`` waits up to S seconds
-before each point until the other processes use less than 10% of the CPUs (and says so).
+before each point until the other processes use less than 10% of the CPUs (and says so). The
+``steal`` column is the share of CPU time the hypervisor took from this VM while the point ran
+(from /proc/stat): on the development VM 5-20%, enough to move medians by a fifth.
 """
 
 from __future__ import annotations
@@ -49,6 +51,13 @@ def _busy_fraction(seconds: float = 2.0) -> float:
     time.sleep(seconds)
     b1, t1 = sample()
     return (b1 - b0) / max(t1 - t0, 1)
+
+
+def _cpu_ticks() -> tuple[int, int]:
+    """(steal, total) jiffies of all CPUs so far (/proc/stat): on a shared VM the hypervisor
+    "steals" time from this machine's cores, which lengthens every measurement here."""
+    v = [int(x) for x in Path("/proc/stat").read_text().split("\n")[0].split()[1:]]
+    return (v[7] if len(v) > 7 else 0), sum(v[:8])
 
 
 def wait_quiet(timeout: float) -> str:
@@ -128,10 +137,14 @@ def child(spec: dict) -> dict:
 
 def run_point(spec: dict) -> dict:
     cmd = [sys.executable, str(Path(__file__).resolve()), "--child", json.dumps(spec)]
+    steal0, total0 = _cpu_ticks()
     res = subprocess.run(cmd, capture_output=True, text=True, check=False)
+    steal1, total1 = _cpu_ticks()
     if res.returncode != 0:
         raise RuntimeError(f"child failed for {spec}:\n{res.stderr[-3000:]}")
-    return json.loads(res.stdout.strip().splitlines()[-1])
+    out = json.loads(res.stdout.strip().splitlines()[-1])
+    out["steal"] = (steal1 - steal0) / max(total1 - total0, 1)
+    return out
 
 
 def main() -> None:
@@ -164,7 +177,7 @@ def main() -> None:
           f"{' '.join(f'{x:.2f}' for x in os.getloadavg())}")
     header = (f"{'gaussians':>9} {'res':>8} {'backend':>9} {'fwd ms':>8} {'f+b ms':>8} "
               f"{'fwd min':>8} {'f+b min':>8} {'peak MiB':>8} {'ref/numba fwd':>13} "
-              f"{'ref/numba f+b':>13} {'busy':>5}")
+              f"{'ref/numba f+b':>13} {'busy':>5} {'steal':>5}")
     print(header)
     for n in [int(x) for x in args.gaussians.split(",")]:
         for res in args.resolutions.split(","):
@@ -189,7 +202,7 @@ def main() -> None:
                     ratio_b = f"{r['fwd_bwd_ms'] / point['numba']['fwd_bwd_ms']:.1f}x"
                 print(f"{n:>9} {res:>8} {backend:>9} {r['fwd_ms']:>8.1f} {r['fwd_bwd_ms']:>8.1f} "
                       f"{r['fwd_min_ms']:>8.1f} {r['fwd_bwd_min_ms']:>8.1f} {r['peak_mib']:>8.1f} "
-                      f"{ratio_f:>13} {ratio_b:>13} {busy:>5}", flush=True)
+                      f"{ratio_f:>13} {ratio_b:>13} {busy:>5} {100 * r['steal']:>4.0f}%", flush=True)
     print(f"load average at end={' '.join(f'{x:.2f}' for x in os.getloadavg())} "
           f"(threads: numba {rows[-1]['threads'] if rows else '?'}, "
           f"torch {rows[-1]['torch_threads'] if rows else '?'})")

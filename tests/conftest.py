@@ -67,3 +67,13 @@ def tiny_world(tmp_path_factory, tiny_config) -> TinyWorld:
         episodes_root=root / "results/world/episodes",
         figures=root / "results/world/figures" / split,
     )
+
+
+@pytest.fixture(scope="session")
+def tiny_exploration(tiny_world) -> Path:
+    """The tiny world's exploration results folder (observations.h5, exploration map and stats),
+    built by the workflow once per session."""
+    target = f"results/{tiny_world.split}/{tiny_world.scene}"
+    snakemake(tiny_world.root, f"{target}/observations.h5", "--cores", "2", "--configfile",
+              str(TINY_CONFIG))
+    return tiny_world.root / target

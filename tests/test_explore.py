@@ -17,7 +17,6 @@ from steps.planning.fmm import action_towards, distance_field, select_waypoint
 from steps.render.gl import MeshObject, MeshRenderer
 from steps.world.mesh import box
 from steps.world.navgrid import NavGrid
-from tests.conftest import TINY_CONFIG, snakemake
 
 
 # ----------------------------------------------------------------------------- store
@@ -141,13 +140,6 @@ def test_frame_selection_modes():
 
 
 # ----------------------------------------------------------------------------- the stage
-
-@pytest.fixture(scope="module")
-def tiny_exploration(tiny_world):
-    target = f"results/{tiny_world.split}/{tiny_world.scene}"
-    snakemake(tiny_world.root, f"{target}/observations.h5", "--cores", "2", "--configfile", str(TINY_CONFIG))
-    return tiny_world.root / target
-
 
 def test_exploration_covers_the_tiny_world(tiny_exploration, tiny_world):
     stats = json.loads((tiny_exploration / "exploration_stats.json").read_text())

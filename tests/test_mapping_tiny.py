@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import json
-from pathlib import Path
 
 import numpy as np
 import pytest
@@ -27,21 +26,14 @@ TEST_MAPPING = {"downsample": 8, "iterations": 20, "first_iterations": 40, "fina
                 "window_size": 5, "eval_train_frames": 8, "figure_frames": 2}
 
 
-@pytest.fixture(scope="session")
-def tiny_observations(tiny_world) -> Path:
-    """The tiny world's exploration store (built by the workflow once per session)."""
-    target = f"results/{tiny_world.split}/{tiny_world.scene}/observations.h5"
-    snakemake(tiny_world.root, target, "--cores", "2", "--configfile", str(TINY_CONFIG))
-    return tiny_world.root / target
-
-
 @pytest.fixture(scope="module")
-def tiny_map(tiny_observations, tiny_world, tmp_path_factory):
+def tiny_map(tiny_exploration, tiny_world, tmp_path_factory):
     out = tmp_path_factory.mktemp("tiny_map")
     params = mapping_params({"mapping": TEST_MAPPING})
     outputs = Outputs(out / "gaussians.pt", out / "gaussians.ply", out / "map_quality.csv",
                       out / "map_quality.png", out / "map_stats.json")
-    stats = build_map(tiny_observations, tiny_world.scene_paths.scene_json, params, outputs,
+    stats = build_map(tiny_exploration / "observations.h5", tiny_world.scene_paths.scene_json,
+                      params, outputs,
                       stage_config={"mapping": TEST_MAPPING}, master_seed=tiny_world.config["seed"],
                       progress=False)
     return outputs, stats, params
@@ -69,7 +61,7 @@ def stats_keyframes(outputs) -> set[int]:
     return set(load_checkpoint(outputs.checkpoint).meta["frames"]["keyframes"])
 
 
-def test_checkpoint_renders_without_the_construction_state(tiny_map, tiny_observations, tiny_world):
+def test_checkpoint_renders_without_the_construction_state(tiny_map, tiny_exploration, tiny_world):
     outputs, stats, params = tiny_map
     raw = torch.load(outputs.checkpoint, weights_only=True)
     assert raw["classes"] == list(CLASSES) and raw["config"]["mapping"] == TEST_MAPPING
@@ -82,7 +74,7 @@ def test_checkpoint_renders_without_the_construction_state(tiny_map, tiny_observ
     from steps.explore.store import ObservationReader
 
     gt = GTSegmenter(load_metadata(tiny_world.scene_paths.scene_json))
-    with ObservationReader(tiny_observations) as reader:
+    with ObservationReader(tiny_exploration / "observations.h5") as reader:
         index = loaded.meta["frames"]["keyframes"][len(loaded.meta["frames"]["keyframes"]) // 2]
         frame = load_frames(reader, [index], cam["downsample"], gt, gt, torch.device("cpu"))[index]
     render = render_frame(loaded.to_map().data, frame, view, RasterSettings(near=params.near))
@@ -92,20 +84,21 @@ def test_checkpoint_renders_without_the_construction_state(tiny_map, tiny_observ
     np.testing.assert_allclose(ply.colours, loaded.colours.numpy(), atol=1e-5)
 
 
-def test_noisy_labels_still_render_mostly_right(tiny_observations, tiny_world, tmp_path):
+def test_noisy_labels_still_render_mostly_right(tiny_exploration, tiny_world, tmp_path):
     """The noisy source fits too; rendered labels vs the ground truth stay well above chance."""
     overrides = {**TEST_MAPPING, "max_frames": 12, "final_iterations": 20, "eval_train_frames": 4,
                  "segmentation": {"source": "noisy"}}
     params = mapping_params({"mapping": overrides})
     assert params.segmentation == SegmentationParams(source="noisy")
     out = Outputs(tmp_path / "g.pt", quality_csv=tmp_path / "q.csv")
-    stats = build_map(tiny_observations, tiny_world.scene_paths.scene_json, params, out,
+    stats = build_map(tiny_exploration / "observations.h5", tiny_world.scene_paths.scene_json,
+                      params, out,
                       master_seed=tiny_world.config["seed"], progress=False)
     assert stats["train"]["semantic_accuracy"] > 0.9
     assert stats["train"]["label_agreement"] < 1.0 or stats["train"]["semantic_accuracy"] == 1.0
 
 
-def test_snakemake_rule_builds_the_map(tiny_observations, tiny_world):
+def test_snakemake_rule_builds_the_map(tiny_exploration, tiny_world):
     """The rule of rules/map.smk, on its own: checkpoint, PLY, table, figure, log and benchmark
     (config/tiny.yaml's mapping block keeps it to about half a minute)."""
     root = tiny_world.root

@@ -46,7 +46,9 @@ TILE_W_BITS = TILE_W.bit_length() - 1  # tile sizes are powers of two
 TILE_H_BITS = TILE_H.bit_length() - 1
 SLOT = TILE_PIXELS + 24  # stride of the per-pixel slots of a tile state: 1120 bytes, so that no two
 # slots sit a multiple of 4 KiB apart (a guard against 4K aliasing of loads and stores; it made no
-# measurable difference on the development machine)
+# measurable difference on the development machine). Not a multiple of 64 bytes, it also keeps
+# LLVM's store-to-load-forwarding check from choosing 16-lane vectors on AVX-512 machines, which
+# measured slower for the backward (docs/rasterizer.md).
 # The per-splat table, one 64-byte row per splat so that a tile reads one cache line per entry:
 # centre u, v; s = 1 / (2 r^2); cut2 = (cutoff r)^2; opacity; r; colour and depth; box rows y0, y1.
 T_U, T_V, T_S, T_CUT2, T_O, T_R, T_F0, T_Y0, T_Y1 = 0, 1, 2, 3, 4, 5, 6, 10, 11
