@@ -77,3 +77,29 @@ def tiny_exploration(tiny_world) -> Path:
     snakemake(tiny_world.root, f"{target}/observations.h5", "--cores", "2", "--configfile",
               str(TINY_CONFIG))
     return tiny_world.root / target
+
+
+def gradcheck_rasterizer(backend: str, n_classes: int) -> bool:
+    """torch.autograd.gradcheck of ``rasterize`` on a tiny float64 scene (8 Gaussians, 10 x 8
+    pixels), every output against every raw parameter, for one backend."""
+    import torch
+
+    from steps.raster import rasterize
+    from steps.raster.scenes import pinhole_camera, random_scene
+
+    scene = random_scene(8, n_classes=n_classes, seed=3, width=10, radius_px_range=(1.0, 3.0),
+                         dtype=torch.float64)
+    cam = pinhole_camera(10, 8, dtype=torch.float64)
+    weights = torch.randn(8, 10, 3 + 1 + 1 + n_classes, generator=torch.Generator().manual_seed(0),
+                          dtype=torch.float64)
+
+    def f(means, log_radii, logits, colours, sem):
+        out = rasterize(means, log_radii, logits, colours, cam, sem, backend=backend)
+        stacked = torch.cat([out.colour, out.depth[..., None], out.silhouette[..., None],
+                             out.semantics], -1)
+        return (stacked * weights).sum(dim=(0, 1))
+
+    inputs = tuple(t.detach().clone().requires_grad_() for t in
+                   (scene.means, scene.log_radii, scene.logit_opacities, scene.colours,
+                    scene.semantic_logits))
+    return torch.autograd.gradcheck(f, inputs, eps=1e-6, atol=1e-6, rtol=1e-4)

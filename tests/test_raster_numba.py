@@ -10,6 +10,7 @@ import torch
 from steps.raster import Camera, RasterSettings, label_image, rasterize, scalar_label_image
 from steps.raster import numba_kernels as nk
 from steps.raster.scenes import GaussianScene, pinhole_camera, random_scene, room_scene
+from tests.conftest import gradcheck_rasterizer
 
 
 def gaussians_at_pixels(uv, z, r2d, opacity, cam, n_classes=2, seed=0, dtype=torch.float32):
@@ -171,22 +172,7 @@ def test_float64_fast_path_equals_reference():
 
 
 def test_fast_path_gradcheck_float64():
-    scene = random_scene(8, n_classes=2, seed=3, width=10, radius_px_range=(1.0, 3.0),
-                         dtype=torch.float64)
-    cam = pinhole_camera(10, 8, dtype=torch.float64)
-    weights = torch.randn(8, 10, 3 + 1 + 1 + 2, generator=torch.Generator().manual_seed(0),
-                          dtype=torch.float64)
-
-    def f(means, log_radii, logits, colours, sem):
-        out = rasterize(means, log_radii, logits, colours, cam, sem, backend="numba")
-        stacked = torch.cat([out.colour, out.depth[..., None], out.silhouette[..., None],
-                             out.semantics], -1)
-        return (stacked * weights).sum(dim=(0, 1))
-
-    inputs = tuple(t.detach().clone().requires_grad_() for t in
-                   (scene.means, scene.log_radii, scene.logit_opacities, scene.colours,
-                    scene.semantic_logits))
-    assert torch.autograd.gradcheck(f, inputs, eps=1e-6, atol=1e-6, rtol=1e-4)
+    assert gradcheck_rasterizer("numba", n_classes=2)
 
 
 def test_float32_gradients_match_finite_differences_of_float64():

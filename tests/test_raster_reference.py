@@ -9,6 +9,7 @@ from steps.raster import Camera, RasterSettings, rasterize
 from steps.raster.projection import Splats, project
 from steps.raster.reference import composite_reference
 from steps.raster.scenes import pinhole_camera, random_scene
+from tests.conftest import gradcheck_rasterizer
 
 
 def naive_composite(splats: Splats, width: int, height: int, st: RasterSettings):
@@ -130,22 +131,7 @@ def test_reference_empty_and_behind_camera():
 
 
 def test_reference_gradcheck_float64():
-    scene = random_scene(8, n_classes=3, seed=3, width=10, radius_px_range=(1.0, 3.0),
-                         dtype=torch.float64)
-    cam = pinhole_camera(10, 8, dtype=torch.float64)
-    g = torch.Generator().manual_seed(0)
-    weights = torch.randn(8, 10, 3 + 1 + 1 + 3, generator=g, dtype=torch.float64)
-
-    def f(means, log_radii, logits, colours, sem):
-        out = rasterize(means, log_radii, logits, colours, cam, sem, backend="reference")
-        stacked = torch.cat([out.colour, out.depth[..., None], out.silhouette[..., None],
-                             out.semantics], -1)
-        return (stacked * weights).sum(dim=(0, 1))
-
-    inputs = tuple(t.detach().clone().requires_grad_() for t in
-                   (scene.means, scene.log_radii, scene.logit_opacities, scene.colours,
-                    scene.semantic_logits))
-    assert torch.autograd.gradcheck(f, inputs, eps=1e-6, atol=1e-6, rtol=1e-4)
+    assert gradcheck_rasterizer("reference", n_classes=3)
 
 
 def test_auto_backend_falls_back_to_reference_for_camera_gradients():
