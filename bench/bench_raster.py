@@ -5,13 +5,15 @@ Numba fast path and the PyTorch reference, measured in the same run (not a test)
 Every (Gaussians, resolution, backend) point runs in a fresh child process on the synthetic room
 of ``steps.raster.scenes.room_scene``, radii 0.5-2 px at 320x240. Times are medians (and minima)
 over ``--repeats`` runs after one warm-up, ratios compare medians; forward runs with autograd
-recording, forward+backward includes ``loss.backward()``. Peak memory is the largest growth of
+recording, forward+backward includes ``loss.backward()`` (gradients reset to None first, as
+``optimizer.zero_grad()`` does). Peak memory is the largest growth of
 the resident set (VmHWM) while rendering, above what the process held with the scene built and
 the kernels loaded.
 
     python bench/bench_raster.py                       # the full grid
     python bench/bench_raster.py -n 200000 -r 320x240  # one point
     python bench/bench_raster.py --skip-reference 500000@640x480 --wait-quiet 120
+    python bench/bench_raster.py -n 200000 -r 320x240 -b numba --phases  # where the time goes
 
 On a shared machine other processes distort the times; ``--wait-quiet S`` waits up to S seconds
 before each point until the other processes use less than 10% of the CPUs (and says so). The
@@ -26,6 +28,7 @@ import os
 os.environ.setdefault("OMP_WAIT_POLICY", "PASSIVE")  # before torch / numba start their pools
 
 import argparse  # noqa: E402
+import contextlib  # noqa: E402
 import json  # noqa: E402
 import re  # noqa: E402
 import statistics  # noqa: E402
@@ -75,6 +78,7 @@ def child(spec: dict) -> dict:
     import torch
 
     from steps.raster import RasterSettings, rasterize
+    from steps.raster.numba_backend import phase_times
     from steps.raster.scenes import pinhole_camera, room_scene
 
     if spec["threads"] > 0:
@@ -95,7 +99,12 @@ def child(spec: dict) -> dict:
                          scene.semantic_logits if spec["classes"] else None, settings,
                          backend=spec["backend"])
 
+    leaves = (scene.means, scene.log_radii, scene.logit_opacities, scene.colours,
+              scene.semantic_logits)
+
     def step():
+        for t in leaves:  # optimizer.zero_grad(set_to_none=True), as in a training step
+            t.grad = None
         out = forward()
         loss = ((out.colour * g_colour).sum() + (out.depth * g_depth).sum()
                 + (out.silhouette * g_sil).sum() + (out.semantics * g_sem).sum())
@@ -124,15 +133,19 @@ def child(spec: dict) -> dict:
         t0 = time.perf_counter()
         forward()
         fwd.append(time.perf_counter() - t0)
-    for _ in range(spec["repeats"]):
-        t0 = time.perf_counter()
-        step()
-        both.append(time.perf_counter() - t0)
+    phases = {}
+    with phase_times() if spec["backend"] == "numba" else contextlib.nullcontext({}) as times:
+        for _ in range(spec["repeats"]):
+            t0 = time.perf_counter()
+            step()
+            both.append(time.perf_counter() - t0)
+        phases = {k: 1e3 * v / spec["repeats"] for k, v in times.items()}
     peak = _vm_kib("VmHWM") - base
     return {"fwd_ms": 1e3 * statistics.median(fwd), "fwd_bwd_ms": 1e3 * statistics.median(both),
             "fwd_min_ms": 1e3 * min(fwd), "fwd_bwd_min_ms": 1e3 * min(both),
             "peak_mib": peak / 1024.0, "coverage": coverage,
-            "threads": numba.get_num_threads(), "torch_threads": torch.get_num_threads()}
+            "threads": numba.get_num_threads(), "torch_threads": torch.get_num_threads(),
+            "phases_ms": phases}
 
 
 def run_point(spec: dict) -> dict:
@@ -163,6 +176,8 @@ def main() -> None:
     ap.add_argument("--wait-quiet", type=float, default=0.0, metavar="S",
                     help="before each point wait up to S s for other processes to go idle")
     ap.add_argument("--threads", type=int, default=0, help="0: Numba's and torch's defaults")
+    ap.add_argument("--phases", action="store_true",
+                    help="also print the mean time of each Numba stage in a forward+backward")
     ap.add_argument("--json", type=Path, help="also write the results here")
     ap.add_argument("--child", help=argparse.SUPPRESS)
     args = ap.parse_args()
@@ -203,6 +218,11 @@ def main() -> None:
                 print(f"{n:>9} {res:>8} {backend:>9} {r['fwd_ms']:>8.1f} {r['fwd_bwd_ms']:>8.1f} "
                       f"{r['fwd_min_ms']:>8.1f} {r['fwd_bwd_min_ms']:>8.1f} {r['peak_mib']:>8.1f} "
                       f"{ratio_f:>13} {ratio_b:>13} {busy:>5} {100 * r['steal']:>4.0f}%", flush=True)
+                if args.phases and r["phases_ms"]:
+                    stages = "  ".join(f"{k} {v:.1f}" for k, v in r["phases_ms"].items())
+                    other = r["fwd_bwd_ms"] - sum(r["phases_ms"].values())
+                    print(f"{'':>19} stages, mean ms: {stages}  (rest of the step {other:.1f})",
+                          flush=True)
     print(f"load average at end={' '.join(f'{x:.2f}' for x in os.getloadavg())} "
           f"(threads: numba {rows[-1]['threads'] if rows else '?'}, "
           f"torch {rows[-1]['torch_threads'] if rows else '?'})")

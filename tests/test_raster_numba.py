@@ -297,3 +297,21 @@ def test_float32_exp_polynomial_accuracy():
         assert np.abs(rel).max() < tol, (lo, hi, np.abs(rel).max())
     far = fexp_all(np.array([-20.0, -1e3, -1e8, -np.inf], np.float32))
     assert np.all(far > 0) and not np.any(np.isnan(far))
+
+
+def test_phase_times_cover_every_numba_stage():
+    from steps.raster.numba_backend import phase_times
+
+    scene = random_scene(50, n_classes=2, seed=5, width=32).parameters()
+    cam = pinhole_camera(32, 24)
+    with phase_times() as times:
+        out = rasterize(scene.means, scene.log_radii, scene.logit_opacities, scene.colours, cam,
+                        scene.semantic_logits, backend="numba")
+        (out.colour.sum() + out.depth.sum() + out.silhouette.sum()).backward()
+    assert set(times) == {"project", "bin", "forward", "stats", "backward", "sums",
+                          "project_backward"}
+    assert all(v >= 0 for v in times.values())
+    before = dict(times)
+    rasterize(scene.means, scene.log_radii, scene.logit_opacities, scene.colours, cam,
+              backend="numba")  # outside the block: nothing more is added
+    assert times == before

@@ -7,6 +7,9 @@ opacities, colours, semantic logits). The camera is not differentiated on this b
 
 from __future__ import annotations
 
+import time
+from collections.abc import Iterator
+from contextlib import contextmanager
 from dataclasses import dataclass
 
 import numba
@@ -34,6 +37,30 @@ class _Plan:
     n_tiles_x: int
     n_feat: int
     radii2d: np.ndarray  # [N] projected radii
+
+
+_PHASES: list[dict[str, float]] = []  # innermost active phase_times() dict last
+
+
+@contextmanager
+def phase_times() -> Iterator[dict[str, float]]:
+    """Inside the block, add the wall-clock seconds of every Numba stage of every render (project,
+    bin, forward, stats, backward, sums, project_backward) to the yielded dict: where the time of
+    a render goes (``bench/bench_raster.py --phases``)."""
+    times: dict[str, float] = {}
+    _PHASES.append(times)
+    try:
+        yield times
+    finally:
+        _PHASES.remove(times)
+
+
+def _lap(phase: str, since: float) -> float:
+    """Add the time since ``since`` to ``phase`` while timing; returns the current time."""
+    now = time.perf_counter()
+    if _PHASES:
+        _PHASES[-1][phase] = _PHASES[-1].get(phase, 0.0) + now - since
+    return now
 
 
 def _threads() -> int:
@@ -65,6 +92,7 @@ def build_plan(means: np.ndarray, log_radii: np.ndarray, logits: np.ndarray,
     depths = np.empty(n, means.dtype)
     radii2d = np.zeros(n, means.dtype)
     probs = np.empty((n, n_sem), means.dtype)
+    t0 = time.perf_counter()
     if n > 0:
         nk.project_and_cull(means, log_radii, logits, colours, sem_logits, cam, width, height,
                             dt(settings.near), dt(settings.cutoff_sigma), dt(settings.alpha_min),
@@ -72,6 +100,7 @@ def build_plan(means: np.ndarray, log_radii: np.ndarray, logits: np.ndarray,
     feats = np.empty((n, 0), means.dtype)
     if n_sem > 0:  # full features are needed only for the semantic channels
         feats = np.concatenate([tab[:, nk.T_F0:nk.T_F0 + nk.N_BASE], probs], axis=1)
+    t0 = _lap("project", t0)
     threads = _threads()
     n_tiles_x = -(-width // nk.TILE_W)
     n_tiles_y = -(-height // nk.TILE_H)
@@ -80,6 +109,7 @@ def build_plan(means: np.ndarray, log_radii: np.ndarray, logits: np.ndarray,
     tile_start, entry_splat, splat_start, slot_splat, entry_slot = nk.bin_tiles(
         boxes, visible, keys, n_tiles_x, n_tiles_y, threads)
     tile_order = nk.interleaved_tiles(n_tiles_x * n_tiles_y, threads)
+    _lap("bin", t0)
     return _Plan(tab, feats, tile_start, entry_splat, splat_start, slot_splat, entry_slot,
                  tile_order, n_tiles_x, nk.N_BASE + n_sem, radii2d)
 
@@ -128,15 +158,18 @@ class _NumbaRaster(torch.autograd.Function):
         entry_hits = np.zeros(n_entries, np.int32)
         slot_hits = np.zeros(n_entries, np.int32)
         slot_wsum = np.zeros(n_entries, np_dtype)
+        t0 = time.perf_counter()
         nk.forward_tiles(plan.tab, plan.feats, plan.tile_start, plan.entry_splat, plan.entry_slot,
                          plan.tile_order, width, height, plan.n_tiles_x, dt(settings.alpha_max),
                          dt(settings.alpha_min), dt(settings.transmittance_min), out_feat,
                          out_trans, out_last, entry_hits, slot_hits, slot_wsum)
+        t0 = _lap("forward", t0)
         hits = np.empty(n, np.int32)
         wsum = np.empty(n, np_dtype)
         drawn_radii = np.empty(n, np_dtype)
         nk.sum_stats(slot_hits, slot_wsum, plan.slot_splat, plan.splat_start, plan.radii2d,
                      _threads(), hits, wsum, drawn_radii)
+        _lap("stats", t0)
         ctx.plan = plan
         ctx.arrays = arrays
         ctx.cam = cam
@@ -167,14 +200,17 @@ class _NumbaRaster(torch.autograd.Function):
             gt = np.ascontiguousarray(grad_trans.detach().numpy(), dtype=np_dtype)
         n_entries = plan.entry_splat.shape[0]
         slot_grads = np.empty((n_entries, nk.N_GEOM_GRADS + plan.n_feat), np_dtype)  # all written
+        t0 = time.perf_counter()
         nk.backward_tiles(plan.tab, plan.feats, plan.tile_start, plan.entry_splat,
                           plan.entry_slot, plan.tile_order, width, height, plan.n_tiles_x,
                           dt(settings.alpha_max), dt(settings.alpha_min), out_trans, out_last,
                           ctx.entry_hits, gf, gt, slot_grads)
+        t0 = _lap("backward", t0)
         means, log_radii, logits, colours, sem_logits = ctx.arrays
         n = means.shape[0]
         splat_grads = np.empty((n, nk.N_GEOM_GRADS + plan.n_feat), np_dtype)
         nk.sum_slots(slot_grads, plan.slot_splat, plan.splat_start, _threads(), splat_grads)
+        t0 = _lap("sums", t0)
         g_means = np.empty_like(means)
         g_lr = np.empty_like(log_radii)
         g_lo = np.empty_like(logits)
@@ -183,6 +219,7 @@ class _NumbaRaster(torch.autograd.Function):
         if n > 0:
             nk.project_backward(means, log_radii, logits, sem_logits, ctx.cam, dt(settings.near),
                                 splat_grads, g_means, g_lr, g_lo, g_col, g_sem)
+        _lap("project_backward", t0)
         shape_lr, shape_lo = ctx.shapes
         return (torch.from_numpy(g_means), torch.from_numpy(g_lr).reshape(shape_lr),
                 torch.from_numpy(g_lo).reshape(shape_lo), torch.from_numpy(g_col),
