@@ -44,10 +44,16 @@ def _vm_kib(field: str) -> int:
     return int(re.search(rf"{field}:\s+(\d+)", Path("/proc/self/status").read_text()).group(1))
 
 
+def _cpu_jiffies() -> list[int]:
+    """The aggregate "cpu" line of /proc/stat: user, nice, system, idle, iowait, irq, softirq,
+    steal, ... jiffies of all CPUs so far."""
+    return [int(x) for x in Path("/proc/stat").read_text().split("\n")[0].split()[1:]]
+
+
 def _busy_fraction(seconds: float = 2.0) -> float:
     """Share of all CPUs busy over ``seconds`` (from /proc/stat; this process sleeps meanwhile)."""
     def sample():
-        v = [int(x) for x in Path("/proc/stat").read_text().split("\n")[0].split()[1:]]
+        v = _cpu_jiffies()
         idle = v[3] + v[4]
         return sum(v) - idle, sum(v)
     b0, t0 = sample()
@@ -57,9 +63,9 @@ def _busy_fraction(seconds: float = 2.0) -> float:
 
 
 def _cpu_ticks() -> tuple[int, int]:
-    """(steal, total) jiffies of all CPUs so far (/proc/stat): on a shared VM the hypervisor
-    "steals" time from this machine's cores, which lengthens every measurement here."""
-    v = [int(x) for x in Path("/proc/stat").read_text().split("\n")[0].split()[1:]]
+    """(steal, total) jiffies of all CPUs so far: on a shared VM the hypervisor "steals" time
+    from this machine's cores, which lengthens every measurement here."""
+    v = _cpu_jiffies()
     return (v[7] if len(v) > 7 else 0), sum(v[:8])
 
 
@@ -133,7 +139,6 @@ def child(spec: dict) -> dict:
         t0 = time.perf_counter()
         forward()
         fwd.append(time.perf_counter() - t0)
-    phases = {}
     with phase_times() if spec["backend"] == "numba" else contextlib.nullcontext({}) as times:
         for _ in range(spec["repeats"]):
             t0 = time.perf_counter()

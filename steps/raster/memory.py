@@ -17,6 +17,7 @@ from __future__ import annotations
 
 import ctypes
 import ctypes.util
+import functools
 import logging
 import os
 import platform
@@ -27,14 +28,11 @@ MMAP_THRESHOLD_BYTES = 256 << 20  # blocks below this come from the heap
 TRIM_THRESHOLD_BYTES = 1 << 30  # free heap top kept for reuse before trimming
 
 _log = logging.getLogger(__name__)
-_state: dict[str, bool] = {}
 
 
+@functools.cache
 def keep_freed_memory() -> bool:
-    """Raise glibc's mmap and trim thresholds once per process; True if they are raised now."""
-    if "done" in _state:
-        return _state["done"]
-    _state["done"] = False
+    """Raise glibc's mmap and trim thresholds once per process; True if they are raised."""
     if os.environ.get("GAUSSNAV_RASTER_MALLOPT", "1") == "0":
         return False
     if platform.system() != "Linux" or platform.libc_ver()[0] != "glibc":
@@ -47,5 +45,4 @@ def keep_freed_memory() -> bool:
         ok = False
     if not ok:
         _log.debug("mallopt is unavailable; renders will page-fault their buffers in again")
-    _state["done"] = ok
     return ok
