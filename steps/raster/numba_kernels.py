@@ -465,7 +465,7 @@ def _forward_splat(st, q0, nq, u, v, s, cut2, o, alpha_max, alpha_min, t_min, k,
         inc = ok & (t_next >= t_min)
         stop = ok & (t_next < t_min)
         w = a * t if inc else zero
-        if keep_weight:  # loop-invariant: LLVM unswitches it
+        if keep_weight:  # a constant in each inlined copy (see forward_tiles)
             st[_at(S_WEIGHT, q)] = w
         st[_at(S_TRANS, q)] = t_next if inc else (-t if stop else t)
         st[_at(S_LAST, q)] = k if inc else lq
@@ -703,6 +703,18 @@ def _tile_state(n_slots, dtype_like):  # pragma: no cover - compiled
 
 
 @njit(inline="always", **_OPTS)
+def _box_run(tab, i, oy, r_lo, r_hi):  # pragma: no cover - compiled
+    """(q0, nq) of splat i's box rows inside the tile at row oy, clipped to tile rows
+    [r_lo, r_hi]; nq = 0 when none is left. No per-row tests: short runs of data-dependent
+    branches per entry cost more than evaluating the odd finished row."""
+    r0 = max(np.int64(tab[i, T_Y0]) - oy, r_lo)
+    r1 = min(np.int64(tab[i, T_Y1]) - oy, r_hi)
+    if r0 > r1:
+        return 0, 0
+    return r0 * TILE_W, (r1 - r0 + 1) * TILE_W
+
+
+@njit(inline="always", **_OPTS)
 def _run(tab, i, oy, row_key, key_min):  # pragma: no cover - compiled
     """(q0, nq) of splat i's rows inside the tile at row oy, trimmed to rows r with
     row_key[r] >= key_min; nq = 0 when no row is left."""
@@ -718,16 +730,21 @@ def _run(tab, i, oy, row_key, key_min):  # pragma: no cover - compiled
 
 
 @njit(**_OPTS)
-def _live_rows(st, row_live):  # pragma: no cover - compiled
-    """row_live[r] = 1 if tile row r still has an unfinished pixel, else 0; returns their count."""
-    n = 0
+def _live_range(st):  # pragma: no cover - compiled
+    """(first, last) tile row that still has an unfinished pixel; first > last when none has."""
+    first = TILE_H
+    last = -1
     for r in range(TILE_H):
-        live = 0
+        live = False
         for c in range(TILE_W):
             live |= st[S_TRANS * SLOT + r * TILE_W + c] > 0.0
-        row_live[r] = live
-        n += live
-    return n
+        if live:
+            first = min(first, r)
+            last = r
+    return first, last
+
+
+LIVE_CHECK = 32  # entries between two updates of a tile's live rows (a power of two)
 
 
 @njit(parallel=True, fastmath=_REASSOC, **_OPTS)
@@ -755,8 +772,7 @@ def forward_tiles(tab, feats, tile_start, entry_splat, entry_slot, tile_order, w
         for r in range(ny):
             for c in range(nx):
                 st[S_TRANS * SLOT + r * TILE_W + c] = 1.0
-        row_live = np.zeros(TILE_H, np.int64)
-        _live_rows(st, row_live)
+        r_lo, r_hi = _live_range(st)
         e0 = tile_start[t]
         e1 = tile_start[t + 1]
         for k in range(e1 - e0):
@@ -767,22 +783,31 @@ def forward_tiles(tab, feats, tile_start, entry_splat, entry_slot, tile_order, w
                 if n_sem > 0:
                     prefetch_row(feats, entry_splat[ahead])
             i = entry_splat[e0 + k]
-            q0, nq = _run(tab, i, oy, row_live, 1)
+            q0, nq = _box_run(tab, i, oy, r_lo, r_hi)
             if nq == 0:
                 continue
-            hits, wsum = _forward_splat(st, q0, nq, tab[i, T_U] - fox, tab[i, T_V] - foy,
-                                        tab[i, T_S], tab[i, T_CUT2], tab[i, T_O], alpha_max,
-                                        alpha_min, t_min, tab.dtype.type(k), tab[i, T_F0],
-                                        tab[i, T_F0 + 1], tab[i, T_F0 + 2], tab[i, T_F0 + 3],
-                                        n_sem > 0)
-            if n_sem > 0 and hits > 0:
-                _accumulate(sem, st, q0, nq, feats, i)
+            u = tab[i, T_U] - fox
+            v = tab[i, T_V] - foy
+            if n_sem > 0:  # two inlined copies with a constant flag: no masked weight stores
+                hits, wsum = _forward_splat(st, q0, nq, u, v, tab[i, T_S], tab[i, T_CUT2],
+                                            tab[i, T_O], alpha_max, alpha_min, t_min,
+                                            tab.dtype.type(k), tab[i, T_F0], tab[i, T_F0 + 1],
+                                            tab[i, T_F0 + 2], tab[i, T_F0 + 3], True)
+                if hits > 0:
+                    _accumulate(sem, st, q0, nq, feats, i)
+            else:
+                hits, wsum = _forward_splat(st, q0, nq, u, v, tab[i, T_S], tab[i, T_CUT2],
+                                            tab[i, T_O], alpha_max, alpha_min, t_min,
+                                            tab.dtype.type(k), tab[i, T_F0], tab[i, T_F0 + 1],
+                                            tab[i, T_F0 + 2], tab[i, T_F0 + 3], False)
             entry_hits[e0 + k] = np.int32(hits)
             slot = entry_slot[e0 + k]
             slot_hits[slot] = np.int32(hits)
             slot_wsum[slot] = wsum
-            if (k & 15) == 15 and _live_rows(st, row_live) == 0:  # the tile is done
-                break
+            if (k & (LIVE_CHECK - 1)) == LIVE_CHECK - 1:
+                r_lo, r_hi = _live_range(st)
+                if r_lo > r_hi:  # the tile is done
+                    break
         for r in range(ny):
             for c in range(nx):
                 q = r * TILE_W + c
