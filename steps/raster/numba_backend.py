@@ -174,6 +174,7 @@ class _NumbaRaster(torch.autograd.Function):
         ctx.arrays = arrays
         ctx.cam = cam
         ctx.entry_hits = entry_hits
+        ctx.slot_hits = slot_hits
         ctx.out = (out_trans, out_last)
         ctx.settings = settings
         ctx.size = (width, height)
@@ -199,7 +200,8 @@ class _NumbaRaster(torch.autograd.Function):
         else:
             gt = np.ascontiguousarray(grad_trans.detach().numpy(), dtype=np_dtype)
         n_entries = plan.entry_splat.shape[0]
-        slot_grads = np.empty((n_entries, nk.N_GEOM_GRADS + plan.n_feat), np_dtype)  # all written
+        # Only the slots of entries that reached a pixel are written (and summed).
+        slot_grads = np.empty((n_entries, nk.N_GEOM_GRADS + plan.n_feat), np_dtype)
         t0 = time.perf_counter()
         nk.backward_tiles(plan.tab, plan.feats, plan.tile_start, plan.entry_splat,
                           plan.entry_slot, plan.tile_order, width, height, plan.n_tiles_x,
@@ -209,7 +211,8 @@ class _NumbaRaster(torch.autograd.Function):
         means, log_radii, logits, colours, sem_logits = ctx.arrays
         n = means.shape[0]
         splat_grads = np.empty((n, nk.N_GEOM_GRADS + plan.n_feat), np_dtype)
-        nk.sum_slots(slot_grads, plan.slot_splat, plan.splat_start, _threads(), splat_grads)
+        nk.sum_slots(slot_grads, ctx.slot_hits, plan.slot_splat, plan.splat_start, _threads(),
+                     splat_grads)
         t0 = _lap("sums", t0)
         g_means = np.empty_like(means)
         g_lr = np.empty_like(log_radii)

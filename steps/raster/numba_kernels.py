@@ -417,8 +417,9 @@ def interleaved_tiles(n_tiles, n_threads):  # pragma: no cover - compiled
 # ----------------------------------------------------------------------------------------------
 
 S_TRANS, S_LAST, S_XQ, S_YQ, S_WEIGHT = 0, 1, 2, 3, 4  # forward and backward
-S_ACC = 5  # 4 slots: blended colour and depth (forward: in front, backward: behind)
+S_ACC = 5  # forward, 4 slots: blended colour and depth in front of the splat
 N_FWD_SLOTS = S_ACC + N_BASE
+S_BG = S_ACC  # backward: sum_f B_f g_f, the blend B behind the splat weighted by the pixel's dL/df
 S_GRAD_TT = S_ACC + N_BASE  # backward: dL/dT_final * T_final
 S_GRAD = S_GRAD_TT + 1  # 4 slots: dL/d(colour, depth) of the pixel
 S_A, S_T, S_INV, S_G, S_D = range(S_GRAD + N_BASE, S_GRAD + N_BASE + 5)  # semantic case buffers
@@ -543,14 +544,9 @@ def _backward_splat(st, q0, nq, u, v, s, cut2, o, alpha_max, alpha_min, k, f0, f
             g1 = st[_at(S_GRAD + 1, q)]
             g2 = st[_at(S_GRAD + 2, q)]
             g3 = st[_at(S_GRAD + 3, q)]
-            b0 = st[_at(S_ACC, q)]
-            b1 = st[_at(S_ACC + 1, q)]
-            b2 = st[_at(S_ACC + 2, q)]
-            b3 = st[_at(S_ACC + 3, q)]
-            st[_at(S_ACC, q)] = b0 + a * (f0 - b0)
-            st[_at(S_ACC + 1, q)] = b1 + a * (f1 - b1)
-            st[_at(S_ACC + 2, q)] = b2 + a * (f2 - b2)
-            st[_at(S_ACC + 3, q)] = b3 + a * (f3 - b3)
+            bg = st[_at(S_BG, q)]
+            d = f0 * g0 + f1 * g1 + f2 * g2 + f3 * g3 - bg  # sum_f (f_i - B_f) g_f
+            st[_at(S_BG, q)] = bg + a * d
             s0 += w * g0
             s1 += w * g1
             s2 += w * g2
@@ -559,7 +555,7 @@ def _backward_splat(st, q0, nq, u, v, s, cut2, o, alpha_max, alpha_min, k, f0, f
             st[_at(S_T, q)] = t
             st[_at(S_INV, q)] = inv
             st[_at(S_G, q)] = g if (ok & (a_raw <= alpha_max)) else zero
-            st[_at(S_D, q)] = (f0 - b0) * g0 + (f1 - b1) * g1 + (f2 - b2) * g2 + (f3 - b3) * g3
+            st[_at(S_D, q)] = d
     else:
         for j in range(nq):
             q = b + np.uint64(j)
@@ -576,19 +572,13 @@ def _backward_splat(st, q0, nq, u, v, s, cut2, o, alpha_max, alpha_min, k, f0, f
             g1 = st[_at(S_GRAD + 1, q)]
             g2 = st[_at(S_GRAD + 2, q)]
             g3 = st[_at(S_GRAD + 3, q)]
-            b0 = st[_at(S_ACC, q)]
-            b1 = st[_at(S_ACC + 1, q)]
-            b2 = st[_at(S_ACC + 2, q)]
-            b3 = st[_at(S_ACC + 3, q)]
-            st[_at(S_ACC, q)] = b0 + a * (f0 - b0)
-            st[_at(S_ACC + 1, q)] = b1 + a * (f1 - b1)
-            st[_at(S_ACC + 2, q)] = b2 + a * (f2 - b2)
-            st[_at(S_ACC + 3, q)] = b3 + a * (f3 - b3)
+            bg = st[_at(S_BG, q)]
+            d = f0 * g0 + f1 * g1 + f2 * g2 + f3 * g3 - bg  # sum_f (f_i - B_f) g_f
+            st[_at(S_BG, q)] = bg + a * d
             s0 += w * g0
             s1 += w * g1
             s2 += w * g2
             s3 += w * g3
-            d = (f0 - b0) * g0 + (f1 - b1) * g1 + (f2 - b2) * g2 + (f3 - b3) * g3
             gm = g if (ok & (a_raw <= alpha_max)) else zero  # dalpha/dG / o; 0 where clamped
             gg = (d * t - st[_at(S_GRAD_TT, q)] * inv) * gm
             qq = gg * o
@@ -862,9 +852,7 @@ def backward_tiles(tab, feats, tile_start, entry_splat, entry_slot, tile_order, 
                 for f in range(n_sem):
                     sem_grad[f * SLOT + q] = grad_feat[oy + r, ox + c, N_BASE + f]
         e0 = tile_start[t]
-        k_max = row_last.max()
-        for e in range(e0 + k_max + 1, tile_start[t + 1]):  # behind every pixel's last splat
-            _zero_slot(slot_grads, entry_slot[e])
+        k_max = row_last.max()  # entries behind every pixel's last splat drew nothing
         for k in range(k_max, -1, -1):
             e = e0 + k
             if k >= PREFETCH_AHEAD:
@@ -872,12 +860,11 @@ def backward_tiles(tab, feats, tile_start, entry_splat, entry_slot, tile_order, 
                 prefetch_row_write(slot_grads, entry_slot[e - PREFETCH_AHEAD])
                 if keep:
                     prefetch_row(feats, entry_splat[e - PREFETCH_AHEAD])
-            if entry_hits[e] == 0:
-                _zero_slot(slot_grads, entry_slot[e])
+            if entry_hits[e] == 0:  # its slot stays unwritten: sum_slots skips it
                 continue
             i = entry_splat[e]
             q0, nq = _run(tab, i, oy, row_last, k)
-            if nq == 0:
+            if nq == 0:  # does not happen (a pixel it reached has last >= k); for safety
                 _zero_slot(slot_grads, entry_slot[e])
                 continue
             u = tab[i, T_U] - fox
@@ -903,14 +890,16 @@ def backward_tiles(tab, feats, tile_start, entry_splat, entry_slot, tile_order, 
 
 
 @njit(parallel=True, **_OPTS)
-def sum_slots(slot_values, slot_splat, splat_start, n_chunks, out):  # pragma: no cover
-    """out[i] = sum of splat i's slots (its entries, tile by tile, in that order); 0 for splats
+def sum_slots(slot_values, slot_hits, slot_splat, splat_start, n_chunks, out):  # pragma: no cover
+    """out[i] = sum of splat i's slots (its entries, tile by tile, in that order) that reached a
+    pixel (slot_hits > 0; the others are never written and may hold anything); 0 for splats
     without any. One flat pass over the slots per chunk of splats: a loop per splat would
     mispredict its short, irregular trip count once or twice per splat."""
     n = splat_start.shape[0] - 1
     n_col = slot_values.shape[1]
     n_chunks = max(1, min(n_chunks, n))
     chunk = (n + n_chunks - 1) // n_chunks
+    zero = out.dtype.type(0.0)
     for c in prange(n_chunks):
         i0 = min(n, c * chunk)
         i1 = min(n, (c + 1) * chunk)
@@ -919,8 +908,10 @@ def sum_slots(slot_values, slot_splat, splat_start, n_chunks, out):  # pragma: n
                 out[i, k] = 0.0
         for j in range(splat_start[i0], splat_start[i1]):
             i = slot_splat[j]
+            hit = slot_hits[j] > 0
             for k in range(n_col):
-                out[i, k] += slot_values[j, k]
+                value = slot_values[j, k]  # loaded first, so that the select below vectorises
+                out[i, k] += value if hit else zero  # a select, not a product: no NaN * 0
 
 
 @njit(parallel=True, **_OPTS)
