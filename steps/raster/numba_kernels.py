@@ -4,18 +4,24 @@ Layout. The image is cut into TILE_W x TILE_H tiles; every (tile, splat) pair wh
 touches the tile is an *entry*; entries are grouped by tile and sorted inside a tile front to back
 by (depth, index), which is the order of a global stable depth sort (there is none: sorting
 inside tiles needs no gather of the splat table).
-A tile is composited by one thread, splat after splat, over the tile rows the splat's box covers.
+A tile is composited by one thread, splat after splat, over the tile rows the splat's box covers
+(clipped to the range of rows that still have unfinished pixels, updated every LIVE_CHECK entries).
 Per-pixel state lives in flat per-tile arrays indexed q = row * TILE_W + column, so that the rows of
 one splat form one contiguous run of q that LLVM vectorises; a tile row is one 8-lane AVX2 vector,
 so a run is a whole number of vector iterations and never reaches the scalar remainder loop.
 
 Gradients are written once per entry (no two threads ever write the same place) and summed per
 splat afterwards in a fixed order: results are deterministic and do not depend on the number of
-threads. Memory is O(entries + pixels): nothing is ever allocated per (splat, pixel) pair.
+threads. Entries that reached no pixel leave their slot unwritten (the sums skip them), which
+saves a random store per such entry. Memory is O(entries + pixels): nothing is ever allocated per
+(splat, pixel) pair.
 
 Backward, per tile, walks the entries back to front (3DGS style): the transmittance in front of a
-splat is recovered as T_i = T_{i+1} / (1 - alpha_i) (alpha <= alpha_max keeps this exact enough),
-and the colour of everything behind it as the running blend acc = alpha_i f_i + (1 - alpha_i) acc.
+splat is recovered as T_i = T_{i+1} / (1 - alpha_i) (alpha <= alpha_max keeps this exact enough).
+The gradient needs the blend B_f of everything behind the splat only through
+sum_f (f_i - B_f) g_f (g = dL/dout of the pixel), so one value per pixel, bg = sum_f B_f g_f, is
+kept and updated as bg <- bg + alpha_i (sum_f f_i g_f - bg) (the running blend
+B_f <- alpha_i f_i + (1 - alpha_i) B_f, weighted by g), instead of one blend per channel.
 Entries that drew nothing in the forward pass are skipped.
 
 Vectorisation notes (checked with ``inspect_asm``): loops index arrays with unsigned integers (a
