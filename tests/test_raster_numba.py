@@ -315,3 +315,31 @@ def test_phase_times_cover_every_numba_stage():
     rasterize(scene.means, scene.log_radii, scene.logit_opacities, scene.colours, cam,
               backend="numba")  # outside the block: nothing more is added
     assert times == before
+
+
+def test_unwritten_entry_slots_are_never_read(monkeypatch):
+    # Slots of entries that reached no pixel are left unwritten by the backward and skipped by
+    # the sums: with every np.empty buffer filled with garbage (NaN, or -7 for integers), the
+    # gradients must stay bitwise the same.
+    scene = room_scene(3000, seed=4, ref_width=64)
+    cam = pinhole_camera(64, 48)
+
+    def grads():
+        leaves = [t.detach().clone().requires_grad_(True)
+                  for t in (scene.means, scene.log_radii, scene.logit_opacities, scene.colours)]
+        out = rasterize(*leaves, cam, backend="numba")
+        (out.colour.sum() + out.depth.sum() + out.silhouette.sum()).backward()
+        return [t.grad.clone() for t in leaves]
+
+    clean = grads()
+    real_empty = np.empty
+
+    def garbage_empty(*args, **kwargs):
+        a = real_empty(*args, **kwargs)
+        a.fill(np.nan if a.dtype.kind == "f" else -7)
+        return a
+
+    monkeypatch.setattr(np, "empty", garbage_empty)
+    dirty = grads()
+    for a, b in zip(clean, dirty):
+        assert torch.equal(a, b)
