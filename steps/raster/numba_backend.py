@@ -78,25 +78,24 @@ def camera_vector(camera: Camera, dtype: torch.dtype) -> np.ndarray:
     return torch.cat([k[0, :3], k[1, 1:3], e[:3, :].reshape(-1)]).contiguous().numpy()
 
 
-def build_plan(means: np.ndarray, log_radii: np.ndarray, logits: np.ndarray,
-               colours: np.ndarray, sem_logits: np.ndarray, cam: np.ndarray, width: int,
-               height: int, settings: RasterSettings) -> _Plan:
-    """Project, cull and bin into depth-sorted tile lists (arrays of one dtype; sem_logits may be
-    [N, 0])."""
+def build_plan(means: np.ndarray, radii: np.ndarray, opacities: np.ndarray, colours: np.ndarray,
+               probs: np.ndarray, cam: np.ndarray, width: int, height: int,
+               settings: RasterSettings) -> _Plan:
+    """Project, cull and bin into depth-sorted tile lists (arrays of one dtype: means [N, 3],
+    radii = exp(log radii) [N], opacities [N], colours [N, 3], class probabilities [N, C], C >= 0)."""
     n = means.shape[0]
-    n_sem = sem_logits.shape[1]
+    n_sem = probs.shape[1]
     dt = means.dtype.type
     tab = np.empty((n, nk.N_TAB), means.dtype)
     boxes = np.empty((n, 4), np.int32)
     visible = np.zeros(n, np.bool_)
     depths = np.empty(n, means.dtype)
     radii2d = np.zeros(n, means.dtype)
-    probs = np.empty((n, n_sem), means.dtype)
     t0 = time.perf_counter()
     if n > 0:
-        nk.project_and_cull(means, log_radii, logits, colours, sem_logits, cam, width, height,
-                            dt(settings.near), dt(settings.cutoff_sigma), dt(settings.alpha_min),
-                            dt(settings.min_radius2d), tab, boxes, visible, depths, radii2d, probs)
+        nk.project_and_cull(means, radii, opacities, colours, cam, width, height, dt(settings.near),
+                            dt(settings.cutoff_sigma), dt(settings.alpha_min),
+                            dt(settings.min_radius2d), tab, boxes, visible, depths, radii2d)
     feats = np.empty((n, 0), means.dtype)
     if n_sem > 0:  # full features are needed only for the semantic channels
         feats = np.concatenate([tab[:, nk.T_F0:nk.T_F0 + nk.N_BASE], probs], axis=1)
@@ -112,6 +111,21 @@ def build_plan(means: np.ndarray, log_radii: np.ndarray, logits: np.ndarray,
     _lap("bin", t0)
     return _Plan(tab, feats, tile_start, entry_splat, splat_start, slot_splat, entry_slot,
                  tile_order, n_tiles_x, nk.N_BASE + n_sem, radii2d)
+
+
+def activations(log_radii: Tensor, logit_opacities: Tensor, semantic_logits: Tensor,
+                dtype: torch.dtype) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(radii = exp(log radii) [N], opacities = sigmoid(logits) [N], class probabilities =
+    softmax(semantic logits) [N, C]) as NumPy arrays, computed by PyTorch exactly as the
+    reference's projection computes them (vectorised: scalar exp calls in the Numba projection
+    cost more than the rest of it)."""
+    n = log_radii.shape[0]
+    with torch.no_grad():
+        radii = torch.exp(log_radii.detach().to(dtype).reshape(n))
+        opacities = torch.sigmoid(logit_opacities.detach().to(dtype).reshape(n))
+        sem = semantic_logits.detach().to(dtype)
+        probs = torch.softmax(sem, dim=-1) if sem.shape[1] > 0 else sem
+    return radii.contiguous().numpy(), opacities.contiguous().numpy(), probs.contiguous().numpy()
 
 
 def rasterize_numba(
@@ -145,10 +159,10 @@ class _NumbaRaster(torch.autograd.Function):
                 height, settings):
         dtype = means.dtype
         n = means.shape[0]
-        arrays = (_numpy(means, dtype), _numpy(log_radii, dtype).reshape(n),
-                  _numpy(logit_opacities, dtype).reshape(n), _numpy(colours, dtype),
-                  _numpy(semantic_logits, dtype))
-        plan = build_plan(*arrays, cam, width, height, settings)
+        radii, opacities, probs = activations(log_radii, logit_opacities, semantic_logits, dtype)
+        means_np = _numpy(means, dtype)
+        plan = build_plan(means_np, radii, opacities, _numpy(colours, dtype), probs, cam, width,
+                          height, settings)
         np_dtype = plan.tab.dtype
         dt = np_dtype.type
         out_feat = np.zeros((height, width, plan.n_feat), np_dtype)
@@ -171,7 +185,7 @@ class _NumbaRaster(torch.autograd.Function):
                      _threads(), hits, wsum, drawn_radii)
         _lap("stats", t0)
         ctx.plan = plan
-        ctx.arrays = arrays
+        ctx.arrays = (means_np, opacities, probs)
         ctx.cam = cam
         ctx.entry_hits = entry_hits
         ctx.slot_hits = slot_hits
@@ -208,19 +222,19 @@ class _NumbaRaster(torch.autograd.Function):
                           dt(settings.alpha_max), dt(settings.alpha_min), out_trans, out_last,
                           ctx.entry_hits, gf, gt, slot_grads)
         t0 = _lap("backward", t0)
-        means, log_radii, logits, colours, sem_logits = ctx.arrays
+        means, opacities, probs = ctx.arrays
         n = means.shape[0]
         splat_grads = np.empty((n, nk.N_GEOM_GRADS + plan.n_feat), np_dtype)
         nk.sum_slots(slot_grads, ctx.slot_hits, plan.slot_splat, plan.splat_start, _threads(),
                      splat_grads)
         t0 = _lap("sums", t0)
         g_means = np.empty_like(means)
-        g_lr = np.empty_like(log_radii)
-        g_lo = np.empty_like(logits)
-        g_col = np.empty_like(colours)
-        g_sem = np.empty_like(sem_logits)
+        g_lr = np.empty_like(opacities)
+        g_lo = np.empty_like(opacities)
+        g_col = np.empty_like(means)
+        g_sem = np.empty_like(probs)
         if n > 0:
-            nk.project_backward(means, log_radii, logits, sem_logits, ctx.cam, dt(settings.near),
+            nk.project_backward(means, plan.radii2d, opacities, probs, ctx.cam, dt(settings.near),
                                 splat_grads, g_means, g_lr, g_lo, g_col, g_sem)
         _lap("project_backward", t0)
         shape_lr, shape_lo = ctx.shapes

@@ -216,30 +216,13 @@ def _project_one(means, i, cam, near):  # pragma: no cover - compiled
     return p0, p1, z, zs, p0 / zs, p1 / zs
 
 
-@njit(inline="always", **_OPTS_IEEE)
-def _softmax_into(logits, i, out):  # pragma: no cover - compiled
-    n_c = logits.shape[1]
-    if n_c == 0:
-        return
-    m = logits[i, 0]
-    for c in range(1, n_c):
-        m = max(m, logits[i, c])
-    total = logits.dtype.type(0.0)
-    for c in range(n_c):
-        ex = math.exp(logits[i, c] - m)
-        out[i, c] = ex
-        total += ex
-    for c in range(n_c):
-        out[i, c] = out[i, c] / total
-
-
 @njit(parallel=True, **_OPTS_IEEE)
-def project_and_cull(means, log_radii, logits, colours, sem_logits, cam, width, height, near,
-                     cutoff, alpha_min, min_radius, tab, boxes, visible, depths, radii2d,
-                     probs):  # pragma: no cover - compiled
-    """Project Gaussians (mu2d = K E mu / z, r2d = f r / z, o = sigmoid), softmax their class
-    logits into ``probs`` and fill the table, boxes, visibility, depths and radii2d."""
-    one = means.dtype.type(1.0)
+def project_and_cull(means, radii, opacities, colours, cam, width, height, near, cutoff,
+                     alpha_min, min_radius, tab, boxes, visible, depths,
+                     radii2d):  # pragma: no cover - compiled
+    """Project Gaussians (mu2d = K E mu / z, r2d = f r / z) and fill the table, boxes,
+    visibility, depths and radii2d. ``radii`` = exp(log radii) and ``opacities`` = sigmoid(logits)
+    come from PyTorch (the reference's operations: vectorised, and bitwise the same)."""
     focal = means.dtype.type(0.5) * (cam[0] + cam[3])
     log_amin = math.log(alpha_min)
     o_faint = alpha_min * math.exp(0.5 * cutoff * cutoff)
@@ -247,31 +230,29 @@ def project_and_cull(means, log_radii, logits, colours, sem_logits, cam, width, 
         p0, p1, z, zs, xn, yn = _project_one(means, i, cam, near)
         u = cam[0] * xn + cam[1] * yn + cam[2]
         v = cam[3] * yn + cam[4]
-        r = focal * math.exp(log_radii[i]) / zs
-        o = one / (one + math.exp(-logits[i]))
+        r = focal * radii[i] / zs
         depths[i] = z
         radii2d[i] = r
-        _softmax_into(sem_logits, i, probs)
-        visible[i] = _cull_row(i, u, v, r, o, z, colours[i, 0], colours[i, 1], colours[i, 2], z,
-                               width, height, near, cutoff, alpha_min, log_amin, o_faint,
-                               min_radius, tab, boxes)
+        visible[i] = _cull_row(i, u, v, r, opacities[i], z, colours[i, 0], colours[i, 1],
+                               colours[i, 2], z, width, height, near, cutoff, alpha_min, log_amin,
+                               o_faint, min_radius, tab, boxes)
 
 
 @njit(parallel=True, **_OPTS_IEEE)
-def project_backward(means, log_radii, logits, sem_logits, cam, near, grads, g_means, g_log_radii,
+def project_backward(means, radii2d, opacities, probs, cam, near, grads, g_means, g_log_radii,
                      g_logits, g_colours, g_sem):  # pragma: no cover - compiled
     """Chain rule from the splat gradients (d/du, d/dv, d/dr2d, d/dopacity, d/dfeatures [N, 4 + F])
-    to the raw parameters; splats that drew nothing have zero gradients throughout."""
+    to the raw parameters, given the forward's projected radii, opacities and class
+    probabilities; splats that drew nothing have zero gradients throughout."""
     one = means.dtype.type(1.0)
-    focal = means.dtype.type(0.5) * (cam[0] + cam[3])
-    n_c = sem_logits.shape[1]
+    n_c = probs.shape[1]
     for i in prange(means.shape[0]):
         gu = grads[i, 0]
         gv = grads[i, 1]
         gr = grads[i, 2]
         go = grads[i, 3]
         p0, p1, z, zs, xn, yn = _project_one(means, i, cam, near)
-        r2d = focal * math.exp(log_radii[i]) / zs
+        r2d = radii2d[i]
         g_xn = gu * cam[0]
         g_yn = gu * cam[1] + gv * cam[3]
         g_zs = -(g_xn * xn + g_yn * yn + gr * r2d) / zs  # xn = p0 / zs, yn, r2d = f r / zs
@@ -283,17 +264,16 @@ def project_backward(means, log_radii, logits, sem_logits, cam, near, grads, g_m
         for c in range(3):  # p = E[:3, :3] mu + t
             g_means[i, c] = cam[5 + c] * g_p0 + cam[9 + c] * g_p1 + cam[13 + c] * g_z
         g_log_radii[i] = gr * r2d
-        o = one / (one + math.exp(-logits[i]))
+        o = opacities[i]
         g_logits[i] = go * o * (one - o)
         for c in range(3):
             g_colours[i, c] = grads[i, 4 + c]
-        if n_c > 0:
-            _softmax_into(sem_logits, i, g_sem)  # probabilities first, then in place:
+        if n_c > 0:  # softmax backward: p (g - p . g)
             dot = means.dtype.type(0.0)
             for c in range(n_c):
-                dot += g_sem[i, c] * grads[i, 8 + c]
+                dot += probs[i, c] * grads[i, 8 + c]
             for c in range(n_c):
-                g_sem[i, c] = g_sem[i, c] * (grads[i, 8 + c] - dot)
+                g_sem[i, c] = probs[i, c] * (grads[i, 8 + c] - dot)
 
 
 @njit(**_OPTS)
