@@ -35,15 +35,15 @@ def _numba_available() -> bool:
 
 def _render_one(means: Tensor, log_radii: Tensor, logit_opacities: Tensor, colours: Tensor,
                 semantic_logits: Tensor | None, camera: Camera, settings: RasterSettings,
-                backend: str) -> tuple[Tensor, Tensor, Tensor | None, Tensor | None, Tensor, str]:
-    """(features [H, W, 4 + C], transmittance, n_pixels, weight_sum, radii2d of the splats that
-    drew something (0 elsewhere), backend used)."""
+                backend: str) -> tuple[Tensor, Tensor, Tensor, Tensor, Tensor | None,
+                                       Tensor | None, Tensor, str]:
+    """(colour [H, W, 3], depth [H, W], silhouette [H, W], semantics [H, W, C], n_pixels,
+    weight_sum, radii2d of the splats that drew something (0 elsewhere), backend used)."""
     if backend == "numba":
         from .numba_backend import rasterize_numba
 
-        image, trans, n_pixels, weight_sum, radii2d = rasterize_numba(
-            means, log_radii, logit_opacities, colours, semantic_logits, camera, settings)
-        return image, trans, n_pixels, weight_sum, radii2d, "numba"
+        return (*rasterize_numba(means, log_radii, logit_opacities, colours, semantic_logits,
+                                 camera, settings), "numba")
     splats = project(means, log_radii, logit_opacities, colours, semantic_logits, camera, settings)
     if backend == "cuda":
         from .cuda import composite_cuda
@@ -57,7 +57,8 @@ def _render_one(means: Tensor, log_radii: Tensor, logit_opacities: Tensor, colou
     radii2d = splats.radii2d.detach()
     if n_pixels is not None:
         radii2d = torch.where(n_pixels > 0, radii2d, torch.zeros_like(radii2d))
-    return image, trans, n_pixels, weight_sum, radii2d, used
+    return (image[..., COLOUR_SLICE], image[..., DEPTH_CHANNEL], 1.0 - trans,
+            image[..., SEMANTIC_START:], n_pixels, weight_sum, radii2d, used)
 
 
 def _validate(means: Tensor, log_radii: Tensor, logit_opacities: Tensor, colours: Tensor,
@@ -105,19 +106,13 @@ def rasterize(
     outs = []
     for b in range(camera.batch_size):
         cam = camera.view(b)
-        image, trans, n_pixels, weight_sum, radii2d, used = _render_one(
+        colour, depth, silhouette, semantics, n_pixels, weight_sum, radii2d, used = _render_one(
             means, log_radii, logit_opacities, colours, semantic_logits, cam, settings, name)
         stats = None
         if settings.with_stats:
             stats = GaussianStats(radii2d, n_pixels, weight_sum)
-        outs.append(RenderOutput(
-            colour=image[..., COLOUR_SLICE],
-            depth=image[..., DEPTH_CHANNEL],
-            silhouette=1.0 - trans,
-            semantics=image[..., SEMANTIC_START:],
-            stats=stats,
-            backend=used,
-        ))
+        outs.append(RenderOutput(colour=colour, depth=depth, silhouette=silhouette,
+                                 semantics=semantics, stats=stats, backend=used))
     if not camera.batched:
         return outs[0]
     return RenderOutput(

@@ -136,10 +136,12 @@ def rasterize_numba(
     semantic_logits: Tensor | None,  # [N, C]
     camera: Camera,  # unbatched
     settings: RasterSettings,
-) -> tuple[Tensor, Tensor, Tensor, Tensor, Tensor]:
-    """Render one camera: (features [H, W, 4 + C], transmittance [H, W], n_pixels [N] int32,
-    weight_sum [N], radii2d [N] (0 where the splat drew nothing)); the last three are detached
-    statistics."""
+) -> tuple[Tensor, Tensor, Tensor, Tensor, Tensor, Tensor, Tensor]:
+    """Render one camera: (colour [H, W, 3], depth [H, W], silhouette [H, W], semantics
+    [H, W, C], n_pixels [N] int32, weight_sum [N], radii2d [N] (0 where the splat drew nothing));
+    the last three are detached statistics. The images are separate outputs of one autograd
+    function (views of one buffer), so that no slice or ``1 - T`` of theirs needs a backward of
+    its own."""
     if camera.intrinsics.requires_grad or camera.world_to_camera.requires_grad:
         raise ValueError("the numba backend does not differentiate the camera; "
                          "use backend='reference' for camera gradients")
@@ -153,10 +155,18 @@ def rasterize_numba(
                               settings)
 
 
+def _grad_array(grad: Tensor | None, shape: tuple[int, ...], dtype: np.dtype) -> np.ndarray:
+    """The incoming gradient of one image as a C-contiguous array (zeros when it is None)."""
+    if grad is None:
+        return np.zeros(shape, dtype)
+    return np.ascontiguousarray(grad.detach().numpy(), dtype=dtype)
+
+
 class _NumbaRaster(torch.autograd.Function):
     @staticmethod
     def forward(ctx, means, log_radii, logit_opacities, colours, semantic_logits, cam, width,
                 height, settings):
+        ctx.set_materialize_grads(False)  # unused outputs get no zero-filled gradients
         dtype = means.dtype
         n = means.shape[0]
         radii, opacities, probs = activations(log_radii, logit_opacities, semantic_logits, dtype)
@@ -195,24 +205,24 @@ class _NumbaRaster(torch.autograd.Function):
         ctx.shapes = (log_radii.shape, logit_opacities.shape)
         stats = (torch.from_numpy(hits), torch.from_numpy(wsum), torch.from_numpy(drawn_radii))
         ctx.mark_non_differentiable(*stats)
-        return (torch.from_numpy(out_feat), torch.from_numpy(out_trans.copy()), *stats)
+        feat = torch.from_numpy(out_feat)
+        silhouette = torch.from_numpy(np.subtract(dt(1.0), out_trans))
+        return (feat[..., :3], feat[..., 3], silhouette, feat[..., nk.N_BASE:], *stats)
 
     @staticmethod
-    def backward(ctx, grad_feat, grad_trans, _g_hits, _g_wsum, _g_radii):
+    def backward(ctx, g_colour, g_depth, g_silhouette, g_semantics, _g_hits, _g_wsum,
+                 _g_radii):
         plan: _Plan = ctx.plan
         settings: RasterSettings = ctx.settings
         width, height = ctx.size
         out_trans, out_last = ctx.out
         np_dtype = plan.tab.dtype
         dt = np_dtype.type
-        if grad_feat is None:
-            gf = np.zeros((height, width, plan.n_feat), np_dtype)
-        else:
-            gf = np.ascontiguousarray(grad_feat.detach().numpy(), dtype=np_dtype)
-        if grad_trans is None:
-            gt = np.zeros((height, width), np_dtype)
-        else:
-            gt = np.ascontiguousarray(grad_trans.detach().numpy(), dtype=np_dtype)
+        n_sem = plan.n_feat - nk.N_BASE
+        gc = _grad_array(g_colour, (height, width, 3), np_dtype)
+        gd = _grad_array(g_depth, (height, width), np_dtype)
+        gs = _grad_array(g_silhouette, (height, width), np_dtype)  # dL/dT_final = -gs
+        gsem = _grad_array(g_semantics, (height, width, n_sem), np_dtype)
         n_entries = plan.entry_splat.shape[0]
         # Only the slots of entries that reached a pixel are written (and summed).
         slot_grads = np.empty((n_entries, nk.N_GEOM_GRADS + plan.n_feat), np_dtype)
@@ -220,7 +230,7 @@ class _NumbaRaster(torch.autograd.Function):
         nk.backward_tiles(plan.tab, plan.feats, plan.tile_start, plan.entry_splat,
                           plan.entry_slot, plan.tile_order, width, height, plan.n_tiles_x,
                           dt(settings.alpha_max), dt(settings.alpha_min), out_trans, out_last,
-                          ctx.entry_hits, gf, gt, slot_grads)
+                          ctx.entry_hits, gc, gd, gs, gsem, slot_grads)
         t0 = _lap("backward", t0)
         means, opacities, probs = ctx.arrays
         n = means.shape[0]

@@ -803,10 +803,12 @@ def _zero_slot(slot_grads, slot):  # pragma: no cover - compiled
 
 @njit(parallel=True, fastmath=_REASSOC, **_OPTS)
 def backward_tiles(tab, feats, tile_start, entry_splat, entry_slot, tile_order, width, height,
-                   n_tiles_x, alpha_max, alpha_min, out_trans, out_last, entry_hits, grad_feat,
-                   grad_trans, slot_grads):  # pragma: no cover - compiled
-    """Per-entry gradients [E, 4 + F] by slot: d/du, d/dv, d/dr2d, d/dopacity, d/dfeatures."""
-    n_sem = grad_feat.shape[2] - N_BASE
+                   n_tiles_x, alpha_max, alpha_min, out_trans, out_last, entry_hits, grad_colour,
+                   grad_depth, grad_silhouette, grad_sem, slot_grads):  # pragma: no cover
+    """Per-entry gradients [E, 4 + F] by slot: d/du, d/dv, d/dr2d, d/dopacity, d/dfeatures, from
+    the gradients of the colour [H, W, 3], depth, silhouette [H, W] and semantic [H, W, C]
+    images."""
+    n_sem = grad_sem.shape[2]
     keep = n_sem > 0
     n_tiles = tile_start.shape[0] - 1
     for it in prange(n_tiles):
@@ -832,11 +834,12 @@ def backward_tiles(tab, feats, tile_start, entry_splat, entry_slot, tile_order, 
                 lq = out_last[oy + r, ox + c]
                 st[S_LAST * SLOT + q] = lq
                 row_last[r] = max(row_last[r], lq)
-                st[S_GRAD_TT * SLOT + q] = grad_trans[oy + r, ox + c] * tf
-                for f in range(N_BASE):
-                    st[(S_GRAD + f) * SLOT + q] = grad_feat[oy + r, ox + c, f]
+                st[S_GRAD_TT * SLOT + q] = -grad_silhouette[oy + r, ox + c] * tf  # dL/dT = -dL/ds
+                for f in range(3):
+                    st[(S_GRAD + f) * SLOT + q] = grad_colour[oy + r, ox + c, f]
+                st[(S_GRAD + 3) * SLOT + q] = grad_depth[oy + r, ox + c]
                 for f in range(n_sem):
-                    sem_grad[f * SLOT + q] = grad_feat[oy + r, ox + c, N_BASE + f]
+                    sem_grad[f * SLOT + q] = grad_sem[oy + r, ox + c, f]
         e0 = tile_start[t]
         k_max = row_last.max()  # entries behind every pixel's last splat drew nothing
         for k in range(k_max, -1, -1):
