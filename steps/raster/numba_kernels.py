@@ -311,6 +311,66 @@ def _radix_sort_by_key(keys, vals, vals2, n_bytes):  # pragma: no cover - compil
         vals2[:] = src_w
 
 
+@njit(**_OPTS)
+def _radix_sort_packed(packed, tmp):  # pragma: no cover - compiled
+    """Stable LSD radix sort of uint64 words by their upper 32 bits (8-bit digits; the four
+    histograms in one pass; passes whose digit is the same for every word skipped). Returns the
+    array (``packed`` or ``tmp``) that holds the result. One word per element moves half the
+    bytes of a (key, value, value) triple and issues one store instead of three."""
+    n = packed.shape[0]
+    count = np.zeros((4, 256), np.int32)
+    for j in range(n):
+        x = np.uint32(packed[j] >> np.uint64(32))
+        count[0, x & np.uint32(255)] += 1
+        count[1, (x >> np.uint32(8)) & np.uint32(255)] += 1
+        count[2, (x >> np.uint32(16)) & np.uint32(255)] += 1
+        count[3, x >> np.uint32(24)] += 1
+    src = packed
+    dst = tmp
+    for b in range(4):
+        shift = np.uint64(32 + 8 * b)
+        if n == 0 or count[b, np.uint32(src[0] >> shift) & np.uint32(255)] == n:
+            continue  # one digit value for all keys: this pass would not move anything
+        total = np.int32(0)
+        for d in range(256):
+            c = count[b, d]
+            count[b, d] = total
+            total += c
+        for j in range(n):
+            x = src[j]
+            d = np.uint32(x >> shift) & np.uint32(255)
+            pos = count[b, d]
+            count[b, d] = pos + np.int32(1)
+            dst[np.uint32(pos)] = x
+        src, dst = dst, src
+    return src
+
+
+@njit(inline="always", **_OPTS)
+def _sort_tile(depth_keys, raw_splat, raw_slot, e0, e1, packed, tmp, entry_key, entry_splat,
+               entry_slot):  # pragma: no cover - compiled
+    """Entries e0 .. e1 - 1 of one tile (in index order in raw_splat / raw_slot) into
+    entry_splat / entry_slot, stably sorted by depth key: 32-bit keys packed with the entry's
+    position into one uint64 word, 64-bit keys (float64 depths) by the three-array sort."""
+    n = e1 - e0
+    if depth_keys.itemsize == 4:
+        for j in range(n):
+            packed[e0 + j] = ((np.uint64(depth_keys[raw_splat[e0 + j]]) << np.uint64(32))
+                              | np.uint64(j))
+        res = _radix_sort_packed(packed[e0:e1], tmp[e0:e1])
+        for j in range(n):
+            src = e0 + np.int64(res[j] & np.uint64(0xFFFFFFFF))
+            entry_splat[e0 + j] = raw_splat[src]
+            entry_slot[e0 + j] = raw_slot[src]
+    else:
+        for j in range(e0, e1):
+            entry_splat[j] = raw_splat[j]
+            entry_slot[j] = raw_slot[j]
+            entry_key[j] = depth_keys[raw_splat[j]]
+        _radix_sort_by_key(entry_key[e0:e1], entry_splat[e0:e1], entry_slot[e0:e1],
+                           depth_keys.itemsize)
+
+
 @njit(parallel=True, **_OPTS)
 def bin_tiles(boxes, visible, depth_keys, n_tiles_x, n_tiles_y, n_chunks):  # pragma: no cover
     """Entries grouped by tile and sorted front to back inside a tile by (depth, index).
@@ -350,12 +410,10 @@ def bin_tiles(boxes, visible, depth_keys, n_tiles_x, n_tiles_y, n_chunks):  # pr
             total += counts[c, t]
     tile_start[n_tiles] = total
     splat_start = np.cumsum(per_splat)
-    entry_splat = np.empty(total, np.int32)
-    entry_key = np.empty(total, depth_keys.dtype)
-    entry_slot = np.empty(total, np.int32)
+    raw_splat = np.empty(total, np.int32)  # entries in index order inside each tile
+    raw_slot = np.empty(total, np.int32)
     slot_splat = np.empty(total, np.int32)
-    n_bytes = depth_keys.itemsize
-    for c in prange(n_chunks):  # entries in index order inside each tile
+    for c in prange(n_chunks):
         for i in range(c * chunk, min(n, (c + 1) * chunk)):
             if not visible[i]:
                 continue
@@ -369,15 +427,19 @@ def bin_tiles(boxes, visible, depth_keys, n_tiles_x, n_tiles_y, n_chunks):  # pr
                     t = ty * n_tiles_x + tx
                     e = offsets[c, t]
                     offsets[c, t] = e + 1
-                    entry_splat[e] = i
-                    entry_key[e] = depth_keys[i]
-                    entry_slot[e] = slot
+                    raw_splat[e] = i
+                    raw_slot[e] = slot
                     slot_splat[slot] = i
                     slot += 1
+    narrow = depth_keys.itemsize == 4
+    packed = np.empty(total if narrow else 0, np.uint64)
+    tmp = np.empty(total if narrow else 0, np.uint64)
+    entry_key = np.empty(0 if narrow else total, depth_keys.dtype)
+    entry_splat = np.empty(total, np.int32)
+    entry_slot = np.empty(total, np.int32)
     for t in prange(n_tiles):  # stable sort by depth: ties keep the index order
-        e0 = tile_start[t]
-        e1 = tile_start[t + 1]
-        _radix_sort_by_key(entry_key[e0:e1], entry_splat[e0:e1], entry_slot[e0:e1], n_bytes)
+        _sort_tile(depth_keys, raw_splat, raw_slot, tile_start[t], tile_start[t + 1], packed, tmp,
+                   entry_key, entry_splat, entry_slot)
     return tile_start, entry_splat, splat_start, slot_splat, entry_slot
 
 
