@@ -226,16 +226,20 @@ def project_and_cull(means, radii, opacities, colours, cam, width, height, near,
     focal = means.dtype.type(0.5) * (cam[0] + cam[3])
     log_amin = math.log(alpha_min)
     o_faint = alpha_min * math.exp(0.5 * cutoff * cutoff)
-    for i in prange(means.shape[0]):
+    n = means.shape[0]
+    us = np.empty(n, means.dtype)
+    vs = np.empty(n, means.dtype)
+    for i in prange(n):  # branch-free, so that LLVM vectorises it (the divisions above all)
         p0, p1, z, zs, xn, yn = _project_one(means, i, cam, near)
-        u = cam[0] * xn + cam[1] * yn + cam[2]
-        v = cam[3] * yn + cam[4]
-        r = focal * radii[i] / zs
+        us[i] = cam[0] * xn + cam[1] * yn + cam[2]
+        vs[i] = cam[3] * yn + cam[4]
+        radii2d[i] = focal * radii[i] / zs
         depths[i] = z
-        radii2d[i] = r
-        visible[i] = _cull_row(i, u, v, r, opacities[i], z, colours[i, 0], colours[i, 1],
-                               colours[i, 2], z, width, height, near, cutoff, alpha_min, log_amin,
-                               o_faint, min_radius, tab, boxes)
+    for i in prange(n):
+        z = depths[i]
+        visible[i] = _cull_row(i, us[i], vs[i], radii2d[i], opacities[i], z, colours[i, 0],
+                               colours[i, 1], colours[i, 2], z, width, height, near, cutoff,
+                               alpha_min, log_amin, o_faint, min_radius, tab, boxes)
 
 
 @njit(parallel=True, **_OPTS_IEEE)
