@@ -2,7 +2,8 @@
 
 The whole render is one autograd function: projection, culling, sorting, binning and compositing
 run in Numba, and so does the backward, down to the raw parameters (means, log radii, logit
-opacities, colours, semantic logits). The camera is not differentiated on this backend.
+opacities, colours, semantic logits); only the activations (exp, sigmoid, softmax) are PyTorch's
+vectorised ops. The camera is not differentiated on this backend.
 """
 
 from __future__ import annotations
