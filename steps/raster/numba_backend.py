@@ -20,6 +20,7 @@ from torch import Tensor
 
 from . import numba_kernels as nk
 from .memory import keep_freed_memory
+from .projection import COLOUR_SLICE, DEPTH_CHANNEL, SEMANTIC_START
 from .types import Camera, RasterSettings
 
 
@@ -208,7 +209,8 @@ class _NumbaRaster(torch.autograd.Function):
         ctx.mark_non_differentiable(*stats)
         feat = torch.from_numpy(out_feat)
         silhouette = torch.from_numpy(np.subtract(dt(1.0), out_trans))
-        return (feat[..., :3], feat[..., 3], silhouette, feat[..., nk.N_BASE:], *stats)
+        return (feat[..., COLOUR_SLICE], feat[..., DEPTH_CHANNEL], silhouette,
+                feat[..., SEMANTIC_START:], *stats)
 
     @staticmethod
     def backward(ctx, g_colour, g_depth, g_silhouette, g_semantics, _g_hits, _g_wsum,
