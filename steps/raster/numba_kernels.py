@@ -45,16 +45,22 @@ from numba import njit, prange, types
 from numba.core import cgutils
 from numba.extending import intrinsic, overload
 
-TILE_W = 8  # pixels: one tile row is one AVX2 vector of float32
+from .simd import (LANES, Vec, host_has_avx512, vcount, vfill, vfold, vget, vload, vload16,
+                   vmin, vselect, vset, vstore, vstore16, vsum, vsum8)
+
+TILE_W = LANES  # pixels: one tile row is one eight-lane vector
 TILE_H = 32  # pixels
 TILE_PIXELS = TILE_W * TILE_H
+# Tile rows per vector in the splat loops: two (16 float32 lanes, one AVX-512 register) where the
+# machine has AVX-512, else one. A splat's run of rows is padded to whole vectors; the padding
+# rows lie outside its box, where no pixel passes the cut-off and alpha tests.
+ROWS_PER_VECTOR = 2 if host_has_avx512() else 1
+RUN_LANES = ROWS_PER_VECTOR * TILE_W
 TILE_W_BITS = TILE_W.bit_length() - 1  # tile sizes are powers of two
 TILE_H_BITS = TILE_H.bit_length() - 1
-SLOT = TILE_PIXELS + 24  # stride of the per-pixel slots of a tile state: 1120 bytes, so that no two
-# slots sit a multiple of 4 KiB apart (a guard against 4K aliasing of loads and stores; it made no
-# measurable difference on the development machine). Not a multiple of 64 bytes, it also keeps
-# LLVM's store-to-load-forwarding check from choosing 16-lane vectors on AVX-512 machines, which
-# measured slower for the backward (docs/rasterizer.md).
+SLOT = TILE_PIXELS + 16  # stride of the per-pixel slots of a tile state: 1088 bytes, a multiple of
+# 64 so that every vector of a 64-byte-aligned state is aligned too, and no multiple of 4 KiB (a
+# guard against 4K aliasing between slots).
 # The per-splat table, one 64-byte row per splat so that a tile reads one cache line per entry:
 # centre u, v; s = 1 / (2 r^2); cut2 = (cutoff r)^2; opacity; r; colour and depth; box rows y0, y1.
 T_U, T_V, T_S, T_CUT2, T_O, T_R, T_F0, T_Y0, T_Y1 = 0, 1, 2, 3, 4, 5, 6, 10, 11
@@ -98,7 +104,16 @@ def gauss_exp(x):  # pragma: no cover - replaced by the overload below inside co
 def _gauss_exp_impl(x):  # pragma: no cover - compiled
     if isinstance(x, types.Float) and x.bitwidth == 64:
         return lambda x: math.exp(x)  # float64 runs are for checking: exact, not vectorised
-    return lambda x: fexp(x)
+    if isinstance(x, Vec) and x.dtype.bitwidth == 64:
+        lanes = x.lanes
+
+        def exact(x):  # lane by lane
+            out = x
+            for lane in range(lanes):
+                out = vset(out, lane, math.exp(vget(x, lane)))
+            return out
+        return exact
+    return lambda x: fexp(x)  # scalar or vector: the same operations
 
 
 def _prefetch_codegen(write):
@@ -483,52 +498,61 @@ def _at(slot, q):  # pragma: no cover - compiled
     return np.uint64(slot * SLOT) + q
 
 
-@njit(fastmath=_REASSOC, inline="always", **_OPTS)
-def _alpha(dx, dy, s, cut2, o, alpha_max, alpha_min):  # pragma: no cover - compiled
-    """(|d|^2, G, o G, alpha, drawable): the one alpha computation of forward and backward."""
+_vload_run = vload16 if ROWS_PER_VECTOR == 2 else vload  # RUN_LANES consecutive values
+_vstore_run = vstore16 if ROWS_PER_VECTOR == 2 else vstore
+
+
+@njit(inline="always", **_OPTS)
+def _alpha(st, q, u, v, s, cut2, o, alpha_max):  # pragma: no cover - compiled
+    """(dx, dy, |d|^2, G, o G, alpha, inside the cut-off) over the RUN_LANES pixels at q: the
+    one alpha computation of forward and backward."""
+    dx = _vload_run(st, S_XQ * SLOT + q) - u
+    dy = _vload_run(st, S_YQ * SLOT + q) - v
     d2 = dx * dx + dy * dy
-    g = gauss_exp(-d2 * s)
-    a_raw = o * g
-    a = min(a_raw, alpha_max)
-    return d2, g, a_raw, a, (d2 <= cut2) & (a >= alpha_min)
+    g = gauss_exp(d2 * (-s))
+    a_raw = g * o
+    return dx, dy, d2, g, a_raw, vmin(a_raw, vfill(d2, alpha_max)), d2 <= cut2
 
 
-@njit(fastmath=_REASSOC, inline="always", **_OPTS)
+@njit(inline="always", **_OPTS)
+def _add_into(st, slot, q, value):  # pragma: no cover - compiled
+    _vstore_run(st, slot * SLOT + q, _vload_run(st, slot * SLOT + q) + value)
+
+
+@njit(inline="always", **_OPTS)
 def _forward_splat(st, q0, nq, u, v, s, cut2, o, alpha_max, alpha_min, t_min, k, f0, f1, f2,
                    f3, keep_weight):  # pragma: no cover - compiled
-    """Blend one splat into the tile state (colour and depth included); returns (pixels it
-    reached, its summed weight) and, with ``keep_weight`` (semantic channels follow), leaves its
-    weights in the S_WEIGHT slot.
+    """Blend one splat into the tile state (colour and depth included), RUN_LANES pixels per
+    step; returns (pixels it reached, its summed weight) and, with ``keep_weight`` (semantic
+    channels follow), leaves its weights in the S_WEIGHT slot.
 
     S_TRANS holds T of live pixels and -T of finished ones (the sign is the stop flag), S_LAST
     the index of the last splat drawn (as a float)."""
-    zero = st.dtype.type(0.0)
-    one = st.dtype.type(1.0)
-    n_hit = zero  # a float count: an integer sum would widen to int64 and halve the vector width
-    w_sum = zero
-    b = np.uint64(q0)
-    for j in range(nq):
-        q = b + np.uint64(j)
-        d2, g, a_raw, a, drawable = _alpha(st[_at(S_XQ, q)] - u, st[_at(S_YQ, q)] - v, s, cut2,
-                                           o, alpha_max, alpha_min)
-        t = st[_at(S_TRANS, q)]
-        lq = st[_at(S_LAST, q)]
-        ok = drawable & (t > zero)
-        t_next = t * (one - a)
-        inc = ok & (t_next >= t_min)
-        stop = ok & (t_next < t_min)
-        w = a * t if inc else zero
+    n_hit = 0
+    w_sum = vfill(_vload_run(st, S_XQ * SLOT), 0.0)
+    for j in range(0, nq, RUN_LANES):
+        q = q0 + j
+        dx, dy, d2, g, a_raw, a, inside = _alpha(st, q, u, v, s, cut2, o, alpha_max)
+        zero = vfill(d2, 0.0)
+        t = _vload_run(st, S_TRANS * SLOT + q)
+        ok = inside & (a >= alpha_min) & (t > zero)
+        t_next = t * (1.0 - a)
+        goes_on = t_next >= t_min
+        inc = ok & goes_on
+        stop = ok & ~goes_on
+        w = vselect(inc, a * t, zero)
         if keep_weight:  # a constant in each inlined copy (see forward_tiles)
-            st[_at(S_WEIGHT, q)] = w
-        st[_at(S_TRANS, q)] = t_next if inc else (-t if stop else t)
-        st[_at(S_LAST, q)] = k if inc else lq
-        st[_at(S_ACC, q)] += w * f0
-        st[_at(S_ACC + 1, q)] += w * f1
-        st[_at(S_ACC + 2, q)] += w * f2
-        st[_at(S_ACC + 3, q)] += w * f3
-        n_hit += one if inc else zero
-        w_sum += w
-    return n_hit, w_sum
+            _vstore_run(st, S_WEIGHT * SLOT + q, w)
+        _vstore_run(st, S_TRANS * SLOT + q, vselect(inc, t_next, vselect(stop, -t, t)))
+        _vstore_run(st, S_LAST * SLOT + q,
+                    vselect(inc, vfill(d2, k), _vload_run(st, S_LAST * SLOT + q)))
+        _add_into(st, S_ACC, q, w * f0)
+        _add_into(st, S_ACC + 1, q, w * f1)
+        _add_into(st, S_ACC + 2, q, w * f2)
+        _add_into(st, S_ACC + 3, q, w * f3)
+        n_hit += vcount(inc)
+        w_sum = w_sum + w
+    return n_hit, vsum(w_sum)
 
 
 @njit(fastmath=_REASSOC, inline="always", **_OPTS)
@@ -561,7 +585,37 @@ def _accumulate(sem, st, q0, nq, feats, i):  # pragma: no cover - compiled
         f += 1
 
 
-@njit(fastmath=_REASSOC, inline="always", **_OPTS)
+@njit(inline="always", **_OPTS)
+def _backward_step(st, q, u, v, s, cut2, o, alpha_max, alpha_min, k, f0, f1, f2, f3):
+    """One splat undone over the RUN_LANES pixels at q (T and bg updated in the state):
+    (dx, dy, |d|^2, alpha, T in front of the splat, 1 / (1 - alpha), dalpha/dG / o,
+    sum_f (f_i - B_f) g_f, the weight alpha T); alpha = 0 where the splat did not count in the
+    forward (outside the cut-off, below alpha_min, or behind the pixel's last contributor)."""
+    dx, dy, d2, g, a_raw, a, inside = _alpha(st, q, u, v, s, cut2, o, alpha_max)
+    zero = vfill(d2, 0.0)
+    ok = inside & (a >= alpha_min) & (_vload_run(st, S_LAST * SLOT + q) >= k)
+    a = vselect(ok, a, zero)
+    inv = 1.0 / (1.0 - a)
+    t = _vload_run(st, S_TRANS * SLOT + q) * inv
+    _vstore_run(st, S_TRANS * SLOT + q, t)
+    bg = _vload_run(st, S_BG * SLOT + q)
+    d = (_vload_run(st, S_GRAD * SLOT + q) * f0 + _vload_run(st, (S_GRAD + 1) * SLOT + q) * f1
+         + _vload_run(st, (S_GRAD + 2) * SLOT + q) * f2
+         + _vload_run(st, (S_GRAD + 3) * SLOT + q) * f3 - bg)  # sum_f (f_i - B_f) g_f
+    _vstore_run(st, S_BG * SLOT + q, bg + a * d)
+    gm = vselect(ok & (a_raw <= alpha_max), g, zero)  # dalpha/dG / o; 0 where clamped
+    return dx, dy, d2, a, t, inv, gm, d, a * t
+
+
+@njit(inline="always", **_OPTS)
+def _to8(x):  # pragma: no cover - compiled
+    """A run vector summed down to eight lanes (for :func:`vsum8`)."""
+    if ROWS_PER_VECTOR == 2:
+        return vfold(x)
+    return x
+
+
+@njit(inline="always", **_OPTS)
 def _backward_splat(st, q0, nq, u, v, s, cut2, o, alpha_max, alpha_min, k, f0, f1, f2, f3,
                     keep):  # pragma: no cover - compiled
     """Undo one splat, back to front, over the run and return its gradient sums
@@ -570,75 +624,41 @@ def _backward_splat(st, q0, nq, u, v, s, cut2, o, alpha_max, alpha_min, k, f0, f
     With ``keep`` (semantic channels follow) the geometry sums are left to
     :func:`_backward_geometry` and alpha, T, 1 / (1 - alpha), G and the partial dL/dalpha go to
     the buffer slots."""
-    zero = st.dtype.type(0.0)
-    one = st.dtype.type(1.0)
-    sx = zero
-    sy = zero
-    sd = zero
-    so = zero
-    s0 = zero
-    s1 = zero
-    s2 = zero
-    s3 = zero
-    b = np.uint64(q0)
+    zero = vfill(_vload_run(st, S_XQ * SLOT), 0.0)
+    sx, sy, sd, so = zero, zero, zero, zero
+    s0, s1, s2, s3 = zero, zero, zero, zero
     if keep:
-        for j in range(nq):
-            q = b + np.uint64(j)
-            d2, g, a_raw, a, drawable = _alpha(st[_at(S_XQ, q)] - u, st[_at(S_YQ, q)] - v, s,
-                                               cut2, o, alpha_max, alpha_min)
-            ok = drawable & (k <= st[_at(S_LAST, q)])
-            a = a if ok else zero
-            inv = one / (one - a)
-            t = st[_at(S_TRANS, q)] * inv
-            st[_at(S_TRANS, q)] = t
-            w = a * t
-            g0 = st[_at(S_GRAD, q)]
-            g1 = st[_at(S_GRAD + 1, q)]
-            g2 = st[_at(S_GRAD + 2, q)]
-            g3 = st[_at(S_GRAD + 3, q)]
-            bg = st[_at(S_BG, q)]
-            d = f0 * g0 + f1 * g1 + f2 * g2 + f3 * g3 - bg  # sum_f (f_i - B_f) g_f
-            st[_at(S_BG, q)] = bg + a * d
-            s0 += w * g0
-            s1 += w * g1
-            s2 += w * g2
-            s3 += w * g3
-            st[_at(S_A, q)] = a
-            st[_at(S_T, q)] = t
-            st[_at(S_INV, q)] = inv
-            st[_at(S_G, q)] = g if (ok & (a_raw <= alpha_max)) else zero
-            st[_at(S_D, q)] = d
+        for j in range(0, nq, RUN_LANES):
+            q = q0 + j
+            dx, dy, d2, a, t, inv, gm, d, w = _backward_step(st, q, u, v, s, cut2, o, alpha_max,
+                                                             alpha_min, k, f0, f1, f2, f3)
+            s0 += w * _vload_run(st, S_GRAD * SLOT + q)
+            s1 += w * _vload_run(st, (S_GRAD + 1) * SLOT + q)
+            s2 += w * _vload_run(st, (S_GRAD + 2) * SLOT + q)
+            s3 += w * _vload_run(st, (S_GRAD + 3) * SLOT + q)
+            _vstore_run(st, S_A * SLOT + q, a)
+            _vstore_run(st, S_T * SLOT + q, t)
+            _vstore_run(st, S_INV * SLOT + q, inv)
+            _vstore_run(st, S_G * SLOT + q, gm)
+            _vstore_run(st, S_D * SLOT + q, d)
     else:
-        for j in range(nq):
-            q = b + np.uint64(j)
-            dx = st[_at(S_XQ, q)] - u
-            dy = st[_at(S_YQ, q)] - v
-            d2, g, a_raw, a, drawable = _alpha(dx, dy, s, cut2, o, alpha_max, alpha_min)
-            ok = drawable & (k <= st[_at(S_LAST, q)])
-            a = a if ok else zero
-            inv = one / (one - a)
-            t = st[_at(S_TRANS, q)] * inv
-            st[_at(S_TRANS, q)] = t
-            w = a * t
-            g0 = st[_at(S_GRAD, q)]
-            g1 = st[_at(S_GRAD + 1, q)]
-            g2 = st[_at(S_GRAD + 2, q)]
-            g3 = st[_at(S_GRAD + 3, q)]
-            bg = st[_at(S_BG, q)]
-            d = f0 * g0 + f1 * g1 + f2 * g2 + f3 * g3 - bg  # sum_f (f_i - B_f) g_f
-            st[_at(S_BG, q)] = bg + a * d
-            s0 += w * g0
-            s1 += w * g1
-            s2 += w * g2
-            s3 += w * g3
-            gm = g if (ok & (a_raw <= alpha_max)) else zero  # dalpha/dG / o; 0 where clamped
-            gg = (d * t - st[_at(S_GRAD_TT, q)] * inv) * gm
+        for j in range(0, nq, RUN_LANES):
+            q = q0 + j
+            dx, dy, d2, a, t, inv, gm, d, w = _backward_step(st, q, u, v, s, cut2, o, alpha_max,
+                                                             alpha_min, k, f0, f1, f2, f3)
+            s0 += w * _vload_run(st, S_GRAD * SLOT + q)
+            s1 += w * _vload_run(st, (S_GRAD + 1) * SLOT + q)
+            s2 += w * _vload_run(st, (S_GRAD + 2) * SLOT + q)
+            s3 += w * _vload_run(st, (S_GRAD + 3) * SLOT + q)
+            gg = (d * t - _vload_run(st, S_GRAD_TT * SLOT + q) * inv) * gm
             qq = gg * o
             sx += qq * dx
             sy += qq * dy
             sd += qq * d2
             so += gg
-    return sx, sy, sd, so, s0, s1, s2, s3
+    r = vsum8(_to8(sx), _to8(sy), _to8(sd), _to8(so), _to8(s0), _to8(s1), _to8(s2), _to8(s3))
+    return (vget(r, 0), vget(r, 1), vget(r, 2), vget(r, 3), vget(r, 4), vget(r, 5), vget(r, 6),
+            vget(r, 7))
 
 
 @njit(fastmath=_REASSOC, inline="always", **_OPTS)
@@ -737,11 +757,21 @@ def _backward_geometry(st, q0, nq, u, v, o):  # pragma: no cover - compiled
 @njit(**_OPTS)
 def _tile_state(n_slots, dtype_like):  # pragma: no cover - compiled
     """A zeroed tile state with the pixel-centre coordinates of q (relative to the tile corner)."""
-    st = np.zeros(n_slots * SLOT, dtype_like.dtype)
+    raw = np.zeros(n_slots * SLOT + 64 // dtype_like.itemsize, dtype_like.dtype)
+    skip = ((64 - raw.ctypes.data % 64) % 64) // raw.itemsize  # 64-byte aligned slots
+    st = raw[skip:skip + n_slots * SLOT]
     for q in range(TILE_PIXELS):
         st[S_XQ * SLOT + q] = (q % TILE_W) + 0.5
         st[S_YQ * SLOT + q] = (q // TILE_W) + 0.5
     return st
+
+
+@njit(inline="always", **_OPTS)
+def _padded(r0, r1):  # pragma: no cover - compiled
+    """(q0, nq) of tile rows r0 .. r1 widened to whole run vectors (ROWS_PER_VECTOR rows each)."""
+    r0 = r0 & ~(ROWS_PER_VECTOR - 1)
+    r1 = r1 | (ROWS_PER_VECTOR - 1)
+    return r0 * TILE_W, (r1 - r0 + 1) * TILE_W
 
 
 @njit(inline="always", **_OPTS)
@@ -753,7 +783,7 @@ def _box_run(tab, i, oy, r_lo, r_hi):  # pragma: no cover - compiled
     r1 = min(np.int64(tab[i, T_Y1]) - oy, r_hi)
     if r0 > r1:
         return 0, 0
-    return r0 * TILE_W, (r1 - r0 + 1) * TILE_W
+    return _padded(r0, r1)
 
 
 @njit(inline="always", **_OPTS)
@@ -768,7 +798,7 @@ def _run(tab, i, oy, row_key, key_min):  # pragma: no cover - compiled
         r1 -= 1
     if r0 > r1:
         return 0, 0
-    return r0 * TILE_W, (r1 - r0 + 1) * TILE_W
+    return _padded(r0, r1)
 
 
 @njit(**_OPTS)
