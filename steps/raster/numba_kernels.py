@@ -7,8 +7,12 @@ inside tiles needs no gather of the splat table).
 A tile is composited by one thread, splat after splat, over the tile rows the splat's box covers
 (clipped to the range of rows that still have unfinished pixels, updated every LIVE_CHECK entries).
 Per-pixel state lives in flat per-tile arrays indexed q = row * TILE_W + column, so that the rows of
-one splat form one contiguous run of q that LLVM vectorises; a tile row is one 8-lane AVX2 vector,
-so a run is a whole number of vector iterations and never reaches the scalar remainder loop.
+one splat form one contiguous run of q. The splat loops step through a run with explicit vectors
+(:mod:`steps.raster.simd`) of ROWS_PER_VECTOR tile rows: two rows (16 float32 lanes, one AVX-512
+register) where the machine has AVX-512, one row (8 lanes) elsewhere. A run is widened to whole
+vectors. The extra row changes nothing: it lies outside the splat's box (no pixel there passes
+the cut-off and alpha tests), or it is a row that the clipping left out because all its pixels
+were finished (forward) or finished in front of the splat (backward).
 
 Gradients are written once per entry (no two threads ever write the same place) and summed per
 splat afterwards in a fixed order: results are deterministic and do not depend on the number of
@@ -24,15 +28,16 @@ kept and updated as bg <- bg + alpha_i (sum_f f_i g_f - bg) (the running blend
 B_f <- alpha_i f_i + (1 - alpha_i) B_f, weighted by g), instead of one blend per channel.
 Entries that drew nothing in the forward pass are skipped.
 
-Vectorisation notes (checked with ``inspect_asm``): loops index arrays with unsigned integers (a
-signed index costs a wrap-around select that stops the vectoriser), ``error_model="numpy"`` removes
-the division-by-zero exit, the reassociation flag lets sum reductions vectorise (a float max or an
-integer sum, which Numba widens to int64, would not), and every float scalar keeps the array dtype
-(an int - float32 expression is float64 in Numba and halves the vector width). pip's Numba has no
-vector ``exp``: float32 kernels use a polynomial, float64 kernels (for checking) ``math.exp``.
-The colour and depth channels are fused into the splat loops; semantic channels get their own
-loops. The splat loops are inlined into the tile loops (which share their fast-math flags), and the
-table rows of entries a few steps ahead are prefetched.
+Vectorisation notes (checked with ``inspect_asm``): the semantic-channel loops are left to LLVM's
+vectoriser. They index arrays with unsigned integers (a signed index costs a wrap-around select
+that stops the vectoriser), ``error_model="numpy"`` removes the division-by-zero exit, the
+reassociation flag lets sum reductions vectorise (a float max or an integer sum, which Numba
+widens to int64, would not), and every float scalar keeps the array dtype (an int - float32
+expression is float64 in Numba and halves the vector width). pip's Numba has no vector ``exp``:
+float32 kernels use a polynomial (on scalars and vectors alike), float64 kernels (for checking)
+``math.exp``. The colour and depth channels are fused into the splat loops; semantic channels get
+their own loops. The splat loops are inlined into the tile loops, and the table rows of entries a
+few steps ahead are prefetched.
 """
 
 from __future__ import annotations
