@@ -632,29 +632,21 @@ def _backward_splat(st, q0, nq, u, v, s, cut2, o, alpha_max, alpha_min, k, f0, f
     zero = vfill(_vload_run(st, S_XQ * SLOT), 0.0)
     sx, sy, sd, so = zero, zero, zero, zero
     s0, s1, s2, s3 = zero, zero, zero, zero
-    if keep:
-        for j in range(0, nq, RUN_LANES):
-            q = q0 + j
-            dx, dy, d2, a, t, inv, gm, d, w = _backward_step(st, q, u, v, s, cut2, o, alpha_max,
-                                                             alpha_min, k, f0, f1, f2, f3)
-            s0 += w * _vload_run(st, S_GRAD * SLOT + q)
-            s1 += w * _vload_run(st, (S_GRAD + 1) * SLOT + q)
-            s2 += w * _vload_run(st, (S_GRAD + 2) * SLOT + q)
-            s3 += w * _vload_run(st, (S_GRAD + 3) * SLOT + q)
+    for j in range(0, nq, RUN_LANES):
+        q = q0 + j
+        dx, dy, d2, a, t, inv, gm, d, w = _backward_step(st, q, u, v, s, cut2, o, alpha_max,
+                                                         alpha_min, k, f0, f1, f2, f3)
+        s0 += w * _vload_run(st, S_GRAD * SLOT + q)
+        s1 += w * _vload_run(st, (S_GRAD + 1) * SLOT + q)
+        s2 += w * _vload_run(st, (S_GRAD + 2) * SLOT + q)
+        s3 += w * _vload_run(st, (S_GRAD + 3) * SLOT + q)
+        if keep:  # the same for every step: a predicted branch
             _vstore_run(st, S_A * SLOT + q, a)
             _vstore_run(st, S_T * SLOT + q, t)
             _vstore_run(st, S_INV * SLOT + q, inv)
             _vstore_run(st, S_G * SLOT + q, gm)
             _vstore_run(st, S_D * SLOT + q, d)
-    else:
-        for j in range(0, nq, RUN_LANES):
-            q = q0 + j
-            dx, dy, d2, a, t, inv, gm, d, w = _backward_step(st, q, u, v, s, cut2, o, alpha_max,
-                                                             alpha_min, k, f0, f1, f2, f3)
-            s0 += w * _vload_run(st, S_GRAD * SLOT + q)
-            s1 += w * _vload_run(st, (S_GRAD + 1) * SLOT + q)
-            s2 += w * _vload_run(st, (S_GRAD + 2) * SLOT + q)
-            s3 += w * _vload_run(st, (S_GRAD + 3) * SLOT + q)
+        else:
             gg = (d * t - _vload_run(st, S_GRAD_TT * SLOT + q) * inv) * gm
             qq = gg * o
             sx += qq * dx
