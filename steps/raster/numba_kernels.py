@@ -58,7 +58,7 @@ TILE_H = 32  # pixels
 TILE_PIXELS = TILE_W * TILE_H
 # Tile rows per vector in the splat loops: two (16 float32 lanes, one AVX-512 register) where the
 # machine has AVX-512, else one. A splat's run of rows is padded to whole vectors; the padding
-# rows lie outside its box, where no pixel passes the cut-off and alpha tests.
+# rows change nothing (see the module docstring).
 ROWS_PER_VECTOR = 2 if host_has_avx512() else 1
 RUN_LANES = ROWS_PER_VECTOR * TILE_W
 TILE_W_BITS = TILE_W.bit_length() - 1  # tile sizes are powers of two
