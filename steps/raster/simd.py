@@ -147,18 +147,24 @@ def vfill(typingctx, like, value):  # pragma: no cover - compiled
     return like(like, value), codegen
 
 
-def _vector_binary(emit):
+def _binary(kind, emit, result=lambda a: a):
+    """An intrinsic of two operands of the same ``kind`` (Vec or Mask) and type, emitting
+    ``emit(builder, a, b)``; its type is ``result(type of a)``."""
     @intrinsic
     def impl(typingctx, a, b):  # pragma: no cover - compiled
-        if not isinstance(a, Vec) or a != b:
+        if not isinstance(a, kind) or a != b:
             return None
 
         def codegen(context, builder, sig, args):
             return emit(builder, args[0], args[1])
 
-        return a(a, b), codegen
+        return result(a)(a, b), codegen
 
     return impl
+
+
+def _vector_binary(emit):
+    return _binary(Vec, emit)
 
 
 _vadd = _vector_binary(lambda b, x, y: b.fadd(x, y, flags=_FLAGS))
@@ -207,17 +213,7 @@ def _neg_overload(a):  # pragma: no cover - typing
 
 
 def _vector_compare(symbol):
-    @intrinsic
-    def impl(typingctx, a, b):  # pragma: no cover - compiled
-        if not isinstance(a, Vec) or a != b:
-            return None
-
-        def codegen(context, builder, sig, args):
-            return builder.fcmp_ordered(symbol, args[0], args[1])
-
-        return Mask(a.lanes)(a, b), codegen
-
-    return impl
+    return _binary(Vec, lambda b, x, y: b.fcmp_ordered(symbol, x, y), lambda a: Mask(a.lanes))
 
 
 for _op, _symbol in ((operator.lt, "<"), (operator.le, "<="), (operator.gt, ">"),
@@ -226,17 +222,7 @@ for _op, _symbol in ((operator.lt, "<"), (operator.le, "<="), (operator.gt, ">")
 
 
 def _mask_binary(emit):
-    @intrinsic
-    def impl(typingctx, a, b):  # pragma: no cover - compiled
-        if not isinstance(a, Mask) or a != b:
-            return None
-
-        def codegen(context, builder, sig, args):
-            return emit(builder, args[0], args[1])
-
-        return a(a, b), codegen
-
-    return impl
+    return _binary(Mask, emit)
 
 
 def _register_mask(op, mask_op):
