@@ -284,7 +284,8 @@ def test_camera_gradients_are_refused():
 
 def test_float32_exp_polynomial_accuracy():
     """fexp (the float32 falloff) against exp: the accuracy its docstring promises where alpha is
-    drawn, positive and never NaN far below (those lanes are masked by selects)."""
+    drawn, and positive, never NaN, far below (down to -1e18; those lanes are masked by
+    selects)."""
     @numba.njit
     def fexp_all(x):
         out = np.empty_like(x)
@@ -296,7 +297,7 @@ def test_float32_exp_polynomial_accuracy():
         x = np.linspace(lo, hi, 200001).astype(np.float32)
         rel = fexp_all(x).astype(np.float64) / np.exp(x.astype(np.float64)) - 1.0
         assert np.abs(rel).max() < tol, (lo, hi, np.abs(rel).max())
-    far = fexp_all(np.array([-20.0, -1e3, -1e8, -np.inf], np.float32))
+    far = fexp_all(np.array([-20.0, -1e3, -1e8, -1e12, -1e18], np.float32))
     assert np.all(far > 0) and not np.any(np.isnan(far))
 
 

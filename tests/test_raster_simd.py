@@ -85,25 +85,37 @@ def test_vector_ops_match_numpy(dtype):
 
 
 @numba.njit
-def _vector_gauss_exp(x, out):
-    for j in range(0, x.shape[0], 8):
-        vstore(out, j, nk.gauss_exp(vload(x, j)))
+def _vector_falloff(dx2, dy2, s, out):
+    """The splat loops' falloff on vectors, from the per-column and per-row parts they use."""
+    for j in range(0, dx2.shape[0], 8):
+        c = vload(dx2, j)
+        r = vload(dy2, j)
+        tc = c * (s * -0.125) + nk._EXP_SHIFT
+        g = nk.falloff(r * (s * -0.125) + tc, c, r, s)
+        vstore(out, j, g * nk.falloff_scale(s))
 
 
-def test_vector_falloff_exp_matches_the_scalar_one():
-    """The kernels' exp on vectors: fexp's accuracy in float32 (the same polynomial), math.exp
-    lane by lane in float64."""
-    x = np.linspace(-5.5, 0.0, 8 * 20000).astype(np.float32)
-    out = np.empty_like(x)
-    _vector_gauss_exp(x, out)
-    rel = out.astype(np.float64) / np.exp(x.astype(np.float64)) - 1.0
+def test_vector_falloff_matches_exp():
+    """The kernels' falloff on vectors: fexp's accuracy in float32 (the same polynomial, its
+    argument split into column and row parts), math.exp lane by lane in float64."""
+    rng = np.random.default_rng(0)
+    n = 8 * 20000
+    s = 0.37
+    d2 = np.linspace(0.0, 5.5 / s, n)  # falloff arguments -s d2 in [-5.5, 0]
+    split = rng.uniform(0.0, 1.0, n)
+    dx2 = (d2 * split).astype(np.float32)
+    dy2 = (d2 * (1.0 - split)).astype(np.float32)
+    out = np.empty_like(dx2)
+    _vector_falloff(dx2, dy2, np.float32(s), out)
+    x = -np.float64(np.float32(s)) * (dx2.astype(np.float64) + dy2.astype(np.float64))
+    rel = out.astype(np.float64) / np.exp(x) - 1.0
     inner = x >= -4.5
     assert np.abs(rel[inner]).max() < 1.1e-6
     assert np.abs(rel).max() < 5e-6
-    x64 = x.astype(np.float64)
-    out64 = np.empty_like(x64)
-    _vector_gauss_exp(x64, out64)
-    np.testing.assert_array_equal(out64, [math.exp(v) for v in x64])  # libm, as scalar code
+    dx64, dy64 = dx2.astype(np.float64), dy2.astype(np.float64)
+    out64 = np.empty_like(dx64)
+    _vector_falloff(dx64, dy64, s, out64)
+    np.testing.assert_array_equal(out64, [math.exp(-s * (a + b)) for a, b in zip(dx64, dy64)])
 
 
 _ONE_ROW_CHECK = """

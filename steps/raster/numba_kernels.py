@@ -77,48 +77,74 @@ _REASSOC = {"contract", "nsz", "reassoc"}
 _OPTS = dict(cache=True, error_model="numpy", nogil=True)
 _EXP_CENTRE = -2.25  # fexp is accurate around [-4.5, 0]: the falloff inside the 3-sigma cutoff
 _EXP_SCALE = math.exp(_EXP_CENTRE)
+_EXP_SHIFT = -_EXP_CENTRE / 8.0
 
 
-@njit(fastmath=_REASSOC, **_OPTS)
+@njit(inline="always", **_OPTS)
+def _exp_poly(t):  # pragma: no cover - compiled
+    """p(t)^8 (float32 scalar or vector), p the degree-6 Taylor polynomial of exp, evaluated in
+    Estrin's scheme: four operations deep instead of Horner's six, for one operation more. The
+    falloff heads the dependency chain of every splat step. The constant term is added last (to
+    t + t^2 (...)): rounding 1 + t first and adding the rest to it cost 0.4e-6 of relative
+    accuracy after the three squarings."""
+    t2 = t * t
+    b = t * np.float32(1.0 / 6.0) + np.float32(0.5)
+    c = t * np.float32(1.0 / 120.0) + np.float32(1.0 / 24.0)
+    p = np.float32(1.0) + (t + t2 * (b + t2 * (c + t2 * np.float32(1.0 / 720.0))))
+    p = p * p
+    p = p * p
+    return p * p
+
+
+@njit(**_OPTS)
 def fexp(x):  # pragma: no cover - compiled
-    """exp(x) for x <= 0 as p(x / 8 + 9/32)^8 e^(-9/4), p the degree-6 Taylor polynomial of exp:
-    relative error < 1.1e-6 on [-4.5, 0] (the falloff inside the default 3-sigma cutoff), < 5e-6
-    down to -5.5 (where alpha = 1/255 for opaque splats); 11 vector operations. Further below it
-    stays positive (even-degree Taylor polynomials of exp have no real roots) and may overflow to
-    inf: callers mask those lanes with selects, never by multiplying by 0."""
-    t = x * np.float32(0.125) + np.float32(-_EXP_CENTRE / 8.0)
-    p = np.float32(1.0 / 720.0)
-    p = p * t + np.float32(1.0 / 120.0)
-    p = p * t + np.float32(1.0 / 24.0)
-    p = p * t + np.float32(1.0 / 6.0)
-    p = p * t + np.float32(0.5)
-    p = p * t + np.float32(1.0)
-    p = p * t + np.float32(1.0)
-    p = p * p
-    p = p * p
-    p = p * p
-    return p * np.float32(_EXP_SCALE)
+    """exp(x) for x <= 0 (float32 scalar or vector) as p(x / 8 + 9/32)^8 e^(-9/4), p the degree-6
+    Taylor polynomial of exp: relative error < 1.1e-6 on [-4.5, 0] (the falloff inside the
+    default 3-sigma cutoff), < 5e-6 down to -5.5 (where alpha = 1/255 for opaque splats); 11
+    vector operations. Further below it stays positive and may overflow to inf, down to about
+    -1e19, where t^2 overflows and the result becomes NaN: callers mask those lanes with
+    selects, never by multiplying by 0. The kernels use the same polynomial through
+    :func:`falloff`."""
+    return _exp_poly(x * np.float32(0.125) + np.float32(_EXP_SHIFT)) * np.float32(_EXP_SCALE)
 
 
-def gauss_exp(x):  # pragma: no cover - replaced by the overload below inside compiled code
-    """exp(x) for the splat falloff: :func:`fexp` in float32, ``math.exp`` in float64."""
-    return math.exp(x)
+def falloff(t, dx2, dy2, s):  # pragma: no cover - replaced by the overload below
+    """exp(-s (dx2 + dy2)) / falloff_scale: the Gaussian falloff of a splat (s = 1 / (2 r^2)) at
+    squared offsets dx2, dy2 from its centre, without the constant factor that the callers fold
+    into the opacity. float32 evaluates :func:`_exp_poly` at t = -(s / 8) (dx2 + dy2) + 9/32,
+    which the splat loops compute from per-column and per-row parts; float64 (for checking)
+    computes ``math.exp(-s * (dx2 + dy2))`` lane by lane and ignores t."""
+    return math.exp(-s * (dx2 + dy2))
 
 
-@overload(gauss_exp)
-def _gauss_exp_impl(x):  # pragma: no cover - compiled
-    if isinstance(x, types.Float) and x.bitwidth == 64:
-        return lambda x: math.exp(x)  # float64 runs are for checking: exact, not vectorised
-    if isinstance(x, Vec) and x.dtype.bitwidth == 64:
-        lanes = x.lanes
+@overload(falloff)
+def _falloff_impl(t, dx2, dy2, s):  # pragma: no cover - compiled
+    dtype = t.dtype if isinstance(t, Vec) else t
+    if dtype.bitwidth == 32:
+        return lambda t, dx2, dy2, s: _exp_poly(t)
+    if isinstance(t, Vec):
+        lanes = t.lanes
 
-        def exact(x):  # lane by lane
-            out = x
+        def exact(t, dx2, dy2, s):  # lane by lane
+            d2 = dx2 + dy2
+            out = d2
             for lane in range(lanes):
-                out = vset(out, lane, math.exp(vget(x, lane)))
+                out = vset(out, lane, math.exp(-s * vget(d2, lane)))
             return out
         return exact
-    return lambda x: fexp(x)  # scalar or vector: the same operations
+    return lambda t, dx2, dy2, s: math.exp(-s * (dx2 + dy2))
+
+
+def falloff_scale(x):  # pragma: no cover - replaced by the overload below
+    """The factor from :func:`falloff` to the Gaussian, in the dtype of x: e^(-9/4) in float32,
+    1 in float64."""
+    return 1.0
+
+
+@overload(falloff_scale)
+def _falloff_scale_impl(x):  # pragma: no cover - compiled
+    scale = np.float32(_EXP_SCALE) if x.bitwidth == 32 else 1.0
+    return lambda x: scale
 
 
 def _prefetch_codegen(write):
@@ -508,15 +534,23 @@ _vstore_run = vstore16 if ROWS_PER_VECTOR == 2 else vstore
 
 
 @njit(inline="always", **_OPTS)
-def _alpha(st, q, u, v, s, cut2, o, alpha_max):  # pragma: no cover - compiled
-    """(dx, dy, |d|^2, G, o G, alpha, inside the cut-off) over the RUN_LANES pixels at q: the
-    one alpha computation of forward and backward."""
-    dx = _vload_run(st, S_XQ * SLOT + q) - u
-    dy = _vload_run(st, S_YQ * SLOT + q) - v
-    d2 = dx * dx + dy * dy
-    g = gauss_exp(d2 * (-s))
-    a_raw = g * o
-    return dx, dy, d2, g, a_raw, vmin(a_raw, vfill(d2, alpha_max)), d2 <= cut2
+def _columns(st, u, s, cut2):  # pragma: no cover - compiled
+    """A splat's per-lane constants over a run vector (lane = tile column, the same in every
+    step): (dx, dx^2, cut2 - dx^2, the column part of the falloff argument)."""
+    dx = _vload_run(st, S_XQ * SLOT) - u
+    dx2 = dx * dx
+    return dx, dx2, cut2 - dx2, dx2 * (s * -0.125) + _EXP_SHIFT
+
+
+@njit(inline="always", **_OPTS)
+def _alpha(dy, dx2, rem, tc, s, o_scaled, alpha_max):  # pragma: no cover - compiled
+    """(dy^2, G / falloff_scale, o G, alpha, inside the cut-off) over the RUN_LANES pixels of a
+    step whose row offsets are dy (``_columns`` gives dx2, rem and tc; o_scaled is the opacity
+    times falloff_scale): the one alpha computation of forward and backward."""
+    dy2 = dy * dy
+    g = falloff(dy2 * (s * -0.125) + tc, dx2, dy2, s)
+    a_raw = g * o_scaled
+    return dy2, g, a_raw, vmin(a_raw, vfill(dy, alpha_max)), dy2 <= rem
 
 
 @njit(inline="always", **_OPTS)
@@ -535,22 +569,27 @@ def _forward_splat(st, q0, nq, u, v, s, cut2, o, alpha_max, alpha_min, t_min, k,
     the index of the last splat drawn (as a float)."""
     n_hit = 0
     w_sum = vfill(_vload_run(st, S_XQ * SLOT), 0.0)
+    _, dx2, rem, tc = _columns(st, u, s, cut2)
+    dy = _vload_run(st, S_YQ * SLOT + q0) - v  # carried from step to step (one add)
+    o_scaled = o * falloff_scale(o)
     for j in range(0, nq, RUN_LANES):
         q = q0 + j
-        dx, dy, d2, g, a_raw, a, inside = _alpha(st, q, u, v, s, cut2, o, alpha_max)
-        zero = vfill(d2, 0.0)
+        _, _, _, a, inside = _alpha(dy, dx2, rem, tc, s, o_scaled, alpha_max)
+        dy = dy + ROWS_PER_VECTOR
+        zero = vfill(dy, 0.0)
         t = _vload_run(st, S_TRANS * SLOT + q)
         ok = inside & (a >= alpha_min) & (t > zero)
-        t_next = t * (1.0 - a)
+        w_raw = a * t
+        t_next = t - w_raw  # T (1 - alpha) in one operation less
         goes_on = t_next >= t_min
         inc = ok & goes_on
         stop = ok & ~goes_on
-        w = vselect(inc, a * t, zero)
+        w = vselect(inc, w_raw, zero)
         if keep_weight:  # a constant in each inlined copy (see forward_tiles)
             _vstore_run(st, S_WEIGHT * SLOT + q, w)
         _vstore_run(st, S_TRANS * SLOT + q, vselect(inc, t_next, vselect(stop, -t, t)))
         _vstore_run(st, S_LAST * SLOT + q,
-                    vselect(inc, vfill(d2, k), _vload_run(st, S_LAST * SLOT + q)))
+                    vselect(inc, vfill(dy, k), _vload_run(st, S_LAST * SLOT + q)))
         _add_into(st, S_ACC, q, w * f0)
         _add_into(st, S_ACC + 1, q, w * f1)
         _add_into(st, S_ACC + 2, q, w * f2)
@@ -591,13 +630,15 @@ def _accumulate(sem, st, q0, nq, feats, i):  # pragma: no cover - compiled
 
 
 @njit(inline="always", **_OPTS)
-def _backward_step(st, q, u, v, s, cut2, o, alpha_max, alpha_min, k, f0, f1, f2, f3):
-    """One splat undone over the RUN_LANES pixels at q (T and bg updated in the state):
-    (dx, dy, |d|^2, alpha, T in front of the splat, 1 / (1 - alpha), dalpha/dG / o,
-    sum_f (f_i - B_f) g_f, the weight alpha T); alpha = 0 where the splat did not count in the
-    forward (outside the cut-off, below alpha_min, or behind the pixel's last contributor)."""
-    dx, dy, d2, g, a_raw, a, inside = _alpha(st, q, u, v, s, cut2, o, alpha_max)
-    zero = vfill(d2, 0.0)
+def _backward_step(st, q, dy, dx2, rem, tc, s, o_scaled, alpha_max, alpha_min, k, f0, f1, f2,
+                   f3):  # pragma: no cover - compiled
+    """One splat undone over the RUN_LANES pixels at q, whose row offsets are dy (T and bg
+    updated in the state): (dy^2, alpha, T in front of the splat, 1 / (1 - alpha),
+    dalpha/dG / (o falloff_scale), sum_f (f_i - B_f) g_f, the weight alpha T); alpha = 0 where the
+    splat did not count in the forward (outside the cut-off, below alpha_min, or behind the
+    pixel's last contributor)."""
+    dy2, g, a_raw, a, inside = _alpha(dy, dx2, rem, tc, s, o_scaled, alpha_max)
+    zero = vfill(dy, 0.0)
     ok = inside & (a >= alpha_min) & (_vload_run(st, S_LAST * SLOT + q) >= k)
     a = vselect(ok, a, zero)
     inv = 1.0 / (1.0 - a)
@@ -608,8 +649,8 @@ def _backward_step(st, q, u, v, s, cut2, o, alpha_max, alpha_min, k, f0, f1, f2,
          + _vload_run(st, (S_GRAD + 2) * SLOT + q) * f2
          + _vload_run(st, (S_GRAD + 3) * SLOT + q) * f3 - bg)  # sum_f (f_i - B_f) g_f
     _vstore_run(st, S_BG * SLOT + q, bg + a * d)
-    gm = vselect(ok & (a_raw <= alpha_max), g, zero)  # dalpha/dG / o; 0 where clamped
-    return dx, dy, d2, a, t, inv, gm, d, a * t
+    gm = vselect(ok & (a_raw <= alpha_max), g, zero)  # 0 where alpha is clamped
+    return dy2, a, t, inv, gm, d, a * t
 
 
 @njit(inline="always", **_OPTS)
@@ -624,18 +665,25 @@ def _to8(x):  # pragma: no cover - compiled
 def _backward_splat(st, q0, nq, u, v, s, cut2, o, alpha_max, alpha_min, k, f0, f1, f2, f3,
                     keep):  # pragma: no cover - compiled
     """Undo one splat, back to front, over the run and return its gradient sums
-    (sum Q dx, sum Q dy, sum Q d2, sum ga G, dL/df0..3) with ga = dL/dalpha, Q = ga o G.
+    (sum c dx, sum c dy, sum c d2, sum c, dL/df0..3) with c = dL/dalpha G / falloff_scale: the
+    geometry gradients are these times o falloff_scale (for u, v, r) and falloff_scale (for o);
+    see :func:`_geometry_grads`.
 
+    The per-lane column offset dx is the same in every step, so sum c dx is taken as
+    sum_lanes dx sum_steps c at the end, and sum c d2 as sum c dy^2 + sum_lanes dx^2 sum_steps c.
     With ``keep`` (semantic channels follow) the geometry sums are left to
-    :func:`_backward_geometry` and alpha, T, 1 / (1 - alpha), G and the partial dL/dalpha go to
-    the buffer slots."""
+    :func:`_backward_geometry` and alpha, T, 1 / (1 - alpha), G / falloff_scale and the partial
+    dL/dalpha go to the buffer slots."""
     zero = vfill(_vload_run(st, S_XQ * SLOT), 0.0)
     sx, sy, sd, so = zero, zero, zero, zero
     s0, s1, s2, s3 = zero, zero, zero, zero
+    dx, dx2, rem, tc = _columns(st, u, s, cut2)
+    dy = _vload_run(st, S_YQ * SLOT + q0) - v  # carried from step to step (one add)
+    o_scaled = o * falloff_scale(o)
     for j in range(0, nq, RUN_LANES):
         q = q0 + j
-        dx, dy, d2, a, t, inv, gm, d, w = _backward_step(st, q, u, v, s, cut2, o, alpha_max,
-                                                         alpha_min, k, f0, f1, f2, f3)
+        dy2, a, t, inv, gm, d, w = _backward_step(st, q, dy, dx2, rem, tc, s, o_scaled,
+                                                  alpha_max, alpha_min, k, f0, f1, f2, f3)
         s0 += w * _vload_run(st, S_GRAD * SLOT + q)
         s1 += w * _vload_run(st, (S_GRAD + 1) * SLOT + q)
         s2 += w * _vload_run(st, (S_GRAD + 2) * SLOT + q)
@@ -647,12 +695,13 @@ def _backward_splat(st, q0, nq, u, v, s, cut2, o, alpha_max, alpha_min, k, f0, f
             _vstore_run(st, S_G * SLOT + q, gm)
             _vstore_run(st, S_D * SLOT + q, d)
         else:
-            gg = (d * t - _vload_run(st, S_GRAD_TT * SLOT + q) * inv) * gm
-            qq = gg * o
-            sx += qq * dx
-            sy += qq * dy
-            sd += qq * d2
-            so += gg
+            c = (d * t - _vload_run(st, S_GRAD_TT * SLOT + q) * inv) * gm
+            sy += c * dy
+            sd += c * dy2
+            so += c
+        dy = dy + ROWS_PER_VECTOR
+    sx = so * dx
+    sd = sd + so * dx2
     r = vsum8(_to8(sx), _to8(sy), _to8(sd), _to8(so), _to8(s0), _to8(s1), _to8(s2), _to8(s3))
     return (vget(r, 0), vget(r, 1), vget(r, 2), vget(r, 3), vget(r, 4), vget(r, 5), vget(r, 6),
             vget(r, 7))
@@ -724,7 +773,7 @@ def _backward_features(sem, sem_grad, st, q0, nq, feats, i, out, e):  # pragma: 
 
 
 @njit(fastmath=_REASSOC, inline="always", **_OPTS)
-def _backward_geometry(st, q0, nq, u, v, o):  # pragma: no cover - compiled
+def _backward_geometry(st, q0, nq, u, v):  # pragma: no cover - compiled
     """The geometry sums of :func:`_backward_splat` from its buffer slots (semantic case)."""
     zero = st.dtype.type(0.0)
     sx = zero
@@ -734,16 +783,27 @@ def _backward_geometry(st, q0, nq, u, v, o):  # pragma: no cover - compiled
     b = np.uint64(q0)
     for j in range(nq):
         q = b + np.uint64(j)
-        gg = (st[_at(S_D, q)] * st[_at(S_T, q)]
-              - st[_at(S_GRAD_TT, q)] * st[_at(S_INV, q)]) * st[_at(S_G, q)]
-        qq = gg * o
+        c = (st[_at(S_D, q)] * st[_at(S_T, q)]
+             - st[_at(S_GRAD_TT, q)] * st[_at(S_INV, q)]) * st[_at(S_G, q)]
         dx = st[_at(S_XQ, q)] - u
         dy = st[_at(S_YQ, q)] - v
-        sx += qq * dx
-        sy += qq * dy
-        sd += qq * (dx * dx + dy * dy)
-        so += gg
+        sx += c * dx
+        sy += c * dy
+        sd += c * (dx * dx + dy * dy)
+        so += c
     return sx, sy, sd, so
+
+
+@njit(inline="always", **_OPTS)
+def _geometry_grads(slot_grads, slot, sx, sy, sd, so, s, o, r):  # pragma: no cover - compiled
+    """d/du, d/dv, d/dr2d, d/do of one entry from the sums of :func:`_backward_splat`:
+    dalpha/du = o G 2 s (x - u), dalpha/dr2d = o G 2 s |d|^2 / r2d, dalpha/do = G."""
+    scale = falloff_scale(s)
+    q = (s + s) * (o * scale)
+    slot_grads[slot, 0] = q * sx
+    slot_grads[slot, 1] = q * sy
+    slot_grads[slot, 2] = q * sd / r
+    slot_grads[slot, 3] = scale * so
 
 
 # ----------------------------------------------------------------------------------------------
@@ -963,12 +1023,8 @@ def backward_tiles(tab, feats, tile_start, entry_splat, entry_slot, tile_order, 
             slot_grads[slot, N_GEOM_GRADS + 3] = s3
             if keep:
                 _backward_features(sem, sem_grad, st, q0, nq, feats, i, slot_grads, slot)
-                sx, sy, sd, so = _backward_geometry(st, q0, nq, u, v, o)
-            two_s = s + s
-            slot_grads[slot, 0] = two_s * sx  # d/du: dalpha/du = alpha 2 s (x - u)
-            slot_grads[slot, 1] = two_s * sy
-            slot_grads[slot, 2] = sd * two_s / tab[i, T_R]  # alpha d2 / r^3
-            slot_grads[slot, 3] = so  # dalpha/do = G
+                sx, sy, sd, so = _backward_geometry(st, q0, nq, u, v)
+            _geometry_grads(slot_grads, slot, sx, sy, sd, so, s, o, tab[i, T_R])
 
 
 @njit(parallel=True, **_OPTS)
