@@ -911,7 +911,8 @@ def forward_tiles(tab, feats, tile_start, entry_splat, entry_slot, tile_order, w
                 prefetch_row_write(slot_wsum, entry_slot[ahead])
                 if n_sem > 0:
                     prefetch_row(feats, entry_splat[ahead])
-            i = entry_splat[e0 + k]
+            e = np.uint64(e0 + k)  # unsigned indices: no wrap-around code for negative ones
+            i = np.uint64(entry_splat[e])
             q0, nq = _box_run(tab, i, oy, r_lo, r_hi)
             if nq == 0:
                 continue
@@ -929,8 +930,8 @@ def forward_tiles(tab, feats, tile_start, entry_splat, entry_slot, tile_order, w
                                             tab[i, T_O], alpha_max, alpha_min, t_min,
                                             tab.dtype.type(k), tab[i, T_F0], tab[i, T_F0 + 1],
                                             tab[i, T_F0 + 2], tab[i, T_F0 + 3], False)
-            entry_hits[e0 + k] = np.int32(hits)
-            slot = entry_slot[e0 + k]
+            entry_hits[e] = np.int32(hits)
+            slot = np.uint64(entry_slot[e])
             slot_hits[slot] = np.int32(hits)
             slot_wsum[slot] = wsum
             if (k & (LIVE_CHECK - 1)) == LIVE_CHECK - 1:
@@ -996,7 +997,7 @@ def backward_tiles(tab, feats, tile_start, entry_splat, entry_slot, tile_order, 
         e0 = tile_start[t]
         k_max = row_last.max()  # entries behind every pixel's last splat drew nothing
         for k in range(k_max, -1, -1):
-            e = e0 + k
+            e = np.uint64(e0 + k)  # unsigned indices: no wrap-around code for negative ones
             if k >= PREFETCH_AHEAD:
                 prefetch_row(tab, entry_splat[e - PREFETCH_AHEAD])
                 prefetch_row_write(slot_grads, entry_slot[e - PREFETCH_AHEAD])
@@ -1004,7 +1005,7 @@ def backward_tiles(tab, feats, tile_start, entry_splat, entry_slot, tile_order, 
                     prefetch_row(feats, entry_splat[e - PREFETCH_AHEAD])
             if entry_hits[e] == 0:  # its slot stays unwritten: sum_slots skips it
                 continue
-            i = entry_splat[e]
+            i = np.uint64(entry_splat[e])
             q0, nq = _run(tab, i, oy, row_last, k)
             if nq == 0:  # does not happen (a pixel it reached has last >= k); for safety
                 _zero_slot(slot_grads, entry_slot[e])
@@ -1016,7 +1017,7 @@ def backward_tiles(tab, feats, tile_start, entry_splat, entry_slot, tile_order, 
             sx, sy, sd, so, s0, s1, s2, s3 = _backward_splat(
                 st, q0, nq, u, v, s, tab[i, T_CUT2], o, alpha_max, alpha_min, tab.dtype.type(k),
                 tab[i, T_F0], tab[i, T_F0 + 1], tab[i, T_F0 + 2], tab[i, T_F0 + 3], keep)
-            slot = entry_slot[e]
+            slot = np.uint64(entry_slot[e])
             slot_grads[slot, N_GEOM_GRADS + 0] = s0
             slot_grads[slot, N_GEOM_GRADS + 1] = s1
             slot_grads[slot, N_GEOM_GRADS + 2] = s2
