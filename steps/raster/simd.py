@@ -194,22 +194,27 @@ _register_arithmetic((operator.mul, operator.imul), _vmul)
 _register_arithmetic((operator.truediv, operator.itruediv), _vdiv)
 
 
-@intrinsic
-def _vneg(typingctx, a):  # pragma: no cover - compiled
-    if not isinstance(a, Vec):
+def _register_unary(op, kind, emit):
+    """``op`` (a unary operator) on one operand of ``kind`` (Vec or Mask): ``emit(builder, a)``,
+    of the operand's type."""
+    @intrinsic
+    def impl(typingctx, a):  # pragma: no cover - compiled
+        if not isinstance(a, kind):
+            return None
+
+        def codegen(context, builder, sig, args):
+            return emit(builder, args[0])
+
+        return a(a), codegen
+
+    @overload(op)
+    def _overload(a):  # pragma: no cover - typing
+        if isinstance(a, kind):
+            return lambda a: impl(a)
         return None
 
-    def codegen(context, builder, sig, args):
-        return builder.fneg(args[0])
 
-    return a(a), codegen
-
-
-@overload(operator.neg)
-def _neg_overload(a):  # pragma: no cover - typing
-    if isinstance(a, Vec):
-        return lambda a: _vneg(a)
-    return None
+_register_unary(operator.neg, Vec, lambda b, x: b.fneg(x))
 
 
 def _vector_compare(symbol):
@@ -238,24 +243,13 @@ _register_mask(operator.or_, _mask_binary(lambda b, x, y: b.or_(x, y)))
 _register_mask(operator.xor, _mask_binary(lambda b, x, y: b.xor(x, y)))
 
 
-@intrinsic
-def _mask_not(typingctx, a):  # pragma: no cover - compiled
-    if not isinstance(a, Mask):
-        return None
-
-    def codegen(context, builder, sig, args):
-        bit = ir.IntType(1)
-        ones = ir.Constant(ir.VectorType(bit, a.lanes), [ir.Constant(bit, 1)] * a.lanes)
-        return builder.xor(args[0], ones)
-
-    return a(a), codegen
+def _mask_not(builder, mask):
+    bit = ir.IntType(1)
+    lanes = mask.type.count
+    return builder.xor(mask, ir.Constant(ir.VectorType(bit, lanes), [ir.Constant(bit, 1)] * lanes))
 
 
-@overload(operator.invert)
-def _invert_overload(a):  # pragma: no cover - typing
-    if isinstance(a, Mask):
-        return lambda a: _mask_not(a)
-    return None
+_register_unary(operator.invert, Mask, _mask_not)
 
 
 @intrinsic
