@@ -100,7 +100,7 @@ def _exp_poly(t):  # pragma: no cover - compiled
 def fexp(x):  # pragma: no cover - compiled
     """exp(x) for x <= 0 (float32 scalar or vector) as p(x / 8 + 9/32)^8 e^(-9/4), p the degree-6
     Taylor polynomial of exp: relative error < 1.1e-6 on [-4.5, 0] (the falloff inside the
-    default 3-sigma cutoff), < 5e-6 down to -5.5 (where alpha = 1/255 for opaque splats); 11
+    default 3-sigma cutoff), < 5e-6 down to -5.5 (where alpha = 1/255 for opaque splats); 12
     vector operations. Further below it stays positive and may overflow to inf, down to about
     -1e19, where t^2 overflows and the result becomes NaN: callers mask those lanes with
     selects, never by multiplying by 0. The kernels use the same polynomial through
@@ -634,9 +634,9 @@ def _backward_step(st, q, dy, dx2, rem, tc, s, o_scaled, alpha_max, alpha_min, k
                    f3):  # pragma: no cover - compiled
     """One splat undone over the RUN_LANES pixels at q, whose row offsets are dy (T and bg
     updated in the state): (dy^2, alpha, T in front of the splat, 1 / (1 - alpha),
-    dalpha/dG / (o falloff_scale), sum_f (f_i - B_f) g_f, the weight alpha T); alpha = 0 where the
-    splat did not count in the forward (outside the cut-off, below alpha_min, or behind the
-    pixel's last contributor)."""
+    G / falloff_scale where alpha is not clamped (0 where it is), sum_f (f_i - B_f) g_f, the
+    weight alpha T); alpha = 0 where the splat did not count in the forward (outside the cut-off,
+    below alpha_min, or behind the pixel's last contributor)."""
     dy2, g, a_raw, a, inside = _alpha(dy, dx2, rem, tc, s, o_scaled, alpha_max)
     zero = vfill(dy, 0.0)
     ok = inside & (a >= alpha_min) & (_vload_run(st, S_LAST * SLOT + q) >= k)
