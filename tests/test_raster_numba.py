@@ -129,6 +129,33 @@ def test_border_huge_and_subpixel_splats_match_reference():
     assert out.stats.n_pixels[6] == 40 * 30 and out.stats.n_pixels[7] == 1
 
 
+def test_faint_splats_match_reference():
+    # Below o_faint = alpha_min exp(cutoff^2 / 2) the box shrinks to where alpha >= alpha_min
+    # (from a float32 log with a margin): equal pixel counts mean no box cut off a drawn pixel.
+    cam = pinhole_camera(48, 40)
+    g = torch.Generator().manual_seed(4)
+    n = 400
+    uv = torch.rand(n, 2, generator=g, dtype=torch.float64) * torch.tensor([48.0, 40.0])
+    r2d = 0.4 + 5.0 * torch.rand(n, generator=g, dtype=torch.float64)
+    o = torch.exp(torch.empty(n, dtype=torch.float64).uniform_(math.log(0.9 / 255), math.log(0.36),
+                                                                  generator=g))
+    z = 1.0 + torch.rand(n, generator=g, dtype=torch.float64)
+    out = compare_backends(gaussians_at_pixels(uv, z, r2d, o, cam), cam)
+    assert (out.stats.n_pixels > 0).sum() > n // 2
+
+
+def test_non_finite_gaussians_are_dropped():
+    cam = pinhole_camera(20, 16)
+    means = torch.tensor([[math.nan, 0.0, 1.0], [0.0, math.inf, 1.0], [0.0, 0.0, 1.0],
+                          [0.05, 0.0, 1.0]])
+    log_radii = torch.tensor([-3.0, -3.0, math.inf, -math.inf])
+    p = GaussianScene(means, log_radii, torch.zeros(4), torch.ones(4, 3),
+                      torch.zeros(4, 2)).parameters()
+    out = rasterize(p.means, p.log_radii, p.logit_opacities, p.colours, cam, p.semantic_logits,
+                    backend="numba")
+    assert (out.silhouette == 0).all() and (out.stats.n_pixels == 0).all()
+
+
 def test_opaque_stack_matches_reference():
     # Fully opaque layers: alpha clamps to 0.99 and pixels stop after the first layer (float32).
     cam = pinhole_camera(24, 20)

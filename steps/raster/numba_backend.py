@@ -95,8 +95,10 @@ def build_plan(means: np.ndarray, radii: np.ndarray, opacities: np.ndarray, colo
     radii2d = np.zeros(n, means.dtype)
     t0 = time.perf_counter()
     if n > 0:
-        nk.project_and_cull(means, radii, opacities, colours, cam, width, height, dt(settings.near),
-                            dt(settings.cutoff_sigma), dt(settings.alpha_min),
+        with np.errstate(divide="ignore"):  # log(0) = -inf: such splats are culled anyway
+            log_opacities = np.log(opacities)
+        nk.project_and_cull(means, radii, opacities, log_opacities, colours, cam, width, height,
+                            dt(settings.near), dt(settings.cutoff_sigma), dt(settings.alpha_min),
                             dt(settings.min_radius2d), tab, boxes, visible, depths, radii2d)
     feats = np.empty((n, 0), means.dtype)
     if n_sem > 0:  # full features are needed only for the semantic channels

@@ -196,38 +196,46 @@ PREFETCH_AHEAD = 16  # entries
 _OPTS_IEEE = dict(cache=True, error_model="numpy", nogil=True)  # no fastmath: IEEE rounding
 
 
+_LOG_MARGIN = 1e-5  # added to 2 log(o / alpha_min): more than the rounding of a float32 log
+
+
 @njit(inline="always", **_OPTS_IEEE)
-def _cull_row(i, u, v, r, o, z, f0, f1, f2, f3, width, height, near, cutoff, alpha_min,
-              log_amin, o_faint, min_radius, tab, boxes):  # pragma: no cover - compiled
-    """Visibility of splat i, its pixel box [x0, x1] x [y0, y1] where it can reach
-    alpha >= alpha_min inside the cutoff, and its table row (see T_*)."""
-    ok = (z > near) and (r >= min_radius) and (o >= alpha_min)
-    ok = ok and math.isfinite(u) and math.isfinite(v) and math.isfinite(r)
-    x0 = 0
-    x1 = -1
-    y0 = 0
-    y1 = -1
-    if ok:
-        # alpha >= alpha_min needs |d|^2 <= 2 r^2 log(o / alpha_min): a tighter box for faint
-        # splats; the per-pixel tests stay the exact criterion, the box only has to contain them.
-        k2 = cutoff * cutoff
-        if o < o_faint:  # o_faint = alpha_min exp(cutoff^2 / 2): below it the box shrinks
-            k2 = 2.0 * (math.log(o) - log_amin)
-        reach = r * math.sqrt(k2) * (1.0 + 1e-5) + 1e-5
-        x0 = max(math.ceil(min(max(u - reach - 0.5, -1.0), width + 1.0)), 0)
-        x1 = min(math.floor(min(max(u + reach - 0.5, -1.0), width + 1.0)), width - 1)
-        y0 = max(math.ceil(min(max(v - reach - 0.5, -1.0), height + 1.0)), 0)
-        y1 = min(math.floor(min(max(v + reach - 0.5, -1.0), height + 1.0)), height - 1)
-        ok = x0 <= x1 and y0 <= y1
-    boxes[i, 0] = x0
-    boxes[i, 1] = x1
-    boxes[i, 2] = y0
-    boxes[i, 3] = y1
+def _box(u, v, r, o, log_o, z, width, height, near, cutoff, alpha_min, log_amin, o_faint,
+         min_radius):  # pragma: no cover - compiled
+    """(visible, x0, x1, y0, y1) of one splat: its pixel box [x0, x1] x [y0, y1] where it can
+    reach alpha >= alpha_min inside the cutoff; (0, -1, 0, -1) for splats culled before the box
+    (behind the near plane, too small or faint, non-finite). Branch-free, so that LLVM
+    vectorises the loop around it: its inputs are replaced by 0 where they are culled (nothing
+    non-finite reaches the conversions to integers), and the faint case is a select."""
+    ok = (z > near) & (r >= min_radius) & (o >= alpha_min)
+    ok = ok & (abs(u) < np.inf) & (abs(v) < np.inf) & (abs(r) < np.inf)
+    uf = np.float64(u) if ok else 0.0
+    vf = np.float64(v) if ok else 0.0
+    rf = np.float64(r) if ok else 0.0
+    # alpha >= alpha_min needs |d|^2 <= 2 r^2 log(o / alpha_min): a tighter box for faint
+    # splats (o_faint = alpha_min exp(cutoff^2 / 2)); the per-pixel tests stay the exact
+    # criterion, the box only has to contain them.
+    k2_faint = 2.0 * ((np.float64(log_o) if ok else log_amin) - log_amin) + _LOG_MARGIN
+    k2 = max(k2_faint if o < o_faint else np.float64(cutoff * cutoff), 0.0)
+    reach = rf * math.sqrt(k2) * (1.0 + 1e-5) + 1e-5
+    x0 = max(math.ceil(min(max(uf - reach - 0.5, -1.0), width + 1.0)), 0)
+    x1 = min(math.floor(min(max(uf + reach - 0.5, -1.0), width + 1.0)), width - 1)
+    y0 = max(math.ceil(min(max(vf - reach - 0.5, -1.0), height + 1.0)), 0)
+    y1 = min(math.floor(min(max(vf + reach - 0.5, -1.0), height + 1.0)), height - 1)
+    visible = ok & (x0 <= x1) & (y0 <= y1)
+    return (visible, x0 if ok else 0, x1 if ok else -1, y0 if ok else 0,
+            y1 if ok else -1)
+
+
+@njit(inline="always", **_OPTS_IEEE)
+def _table_row(i, u, v, r, o, f0, f1, f2, f3, visible, y0, y1, cutoff,
+               tab):  # pragma: no cover - compiled
+    """Splat i's table row (see T_*)."""
     cr = cutoff * r
     one = tab.dtype.type(1.0)
     tab[i, T_U] = u
     tab[i, T_V] = v
-    tab[i, T_S] = one / (r * r + r * r) if ok else 0.0
+    tab[i, T_S] = one / (r * r + r * r) if visible else 0.0
     tab[i, T_CUT2] = cr * cr
     tab[i, T_O] = o
     tab[i, T_R] = r
@@ -239,7 +247,6 @@ def _cull_row(i, u, v, r, o, z, f0, f1, f2, f3, width, height, near, cutoff, alp
     tab[i, T_Y1] = y1
     for c in range(T_Y1 + 1, N_TAB):
         tab[i, c] = 0.0
-    return ok
 
 
 # ----------------------------------------------------------------------------------------------
@@ -262,30 +269,62 @@ def _project_one(means, i, cam, near):  # pragma: no cover - compiled
     return p0, p1, z, zs, p0 / zs, p1 / zs
 
 
-@njit(parallel=True, **_OPTS_IEEE)
-def project_and_cull(means, radii, opacities, colours, cam, width, height, near, cutoff,
-                     alpha_min, min_radius, tab, boxes, visible, depths,
-                     radii2d):  # pragma: no cover - compiled
-    """Project Gaussians (mu2d = K E mu / z, r2d = f r / z) and fill the table, boxes,
-    visibility, depths and radii2d. ``radii`` = exp(log radii) and ``opacities`` = sigmoid(logits)
-    come from PyTorch (the reference's operations: vectorised, and bitwise the same)."""
+@njit(**_OPTS_IEEE)
+def _project_chunk(i0, i1, means, radii, opacities, log_opacities, colours, cam, width, height,
+                   near, cutoff, alpha_min, min_radius, tab, boxes, visible, depths,
+                   radii2d):  # pragma: no cover - compiled
+    """:func:`project_and_cull` for splats i0 .. i1 - 1, in three loops: the projection and the
+    boxes branch-free and vectorised by LLVM (the divisions, roundings and square roots), then
+    the table rows (scalar stores). A function of its own, called per chunk from the parallel
+    loop, with unsigned indices: written as prange loops, or with signed indices (wrap-around
+    selects), the box loop is not vectorised and costs twice as much."""
     focal = means.dtype.type(0.5) * (cam[0] + cam[3])
     log_amin = math.log(alpha_min)
     o_faint = alpha_min * math.exp(0.5 * cutoff * cutoff)
-    n = means.shape[0]
-    us = np.empty(n, means.dtype)
-    vs = np.empty(n, means.dtype)
-    for i in prange(n):  # branch-free, so that LLVM vectorises it (the divisions above all)
+    a = np.uint64(i0)
+    b = np.uint64(i1)
+    us = np.empty(i1 - i0, means.dtype)  # by position in the chunk
+    vs = np.empty(i1 - i0, means.dtype)
+    flat_boxes = boxes.reshape(-1)
+    for i in range(a, b):
         p0, p1, z, zs, xn, yn = _project_one(means, i, cam, near)
-        us[i] = cam[0] * xn + cam[1] * yn + cam[2]
-        vs[i] = cam[3] * yn + cam[4]
+        us[i - a] = cam[0] * xn + cam[1] * yn + cam[2]
+        vs[i - a] = cam[3] * yn + cam[4]
         radii2d[i] = focal * radii[i] / zs
         depths[i] = z
-    for i in prange(n):
-        z = depths[i]
-        visible[i] = _cull_row(i, us[i], vs[i], radii2d[i], opacities[i], z, colours[i, 0],
-                               colours[i, 1], colours[i, 2], z, width, height, near, cutoff,
-                               alpha_min, log_amin, o_faint, min_radius, tab, boxes)
+    for i in range(a, b):
+        vis, x0, x1, y0, y1 = _box(us[i - a], vs[i - a], radii2d[i], opacities[i],
+                                   log_opacities[i], depths[i], width, height, near, cutoff,
+                                   alpha_min, log_amin, o_faint, min_radius)
+        visible[i] = vis
+        q = np.uint64(4) * i
+        flat_boxes[q] = x0
+        flat_boxes[q + np.uint64(1)] = x1
+        flat_boxes[q + np.uint64(2)] = y0
+        flat_boxes[q + np.uint64(3)] = y1
+    for i in range(a, b):
+        _table_row(i, us[i - a], vs[i - a], radii2d[i], opacities[i], colours[i, 0],
+                   colours[i, 1], colours[i, 2], depths[i], visible[i], boxes[i, 2], boxes[i, 3],
+                   cutoff, tab)
+
+
+PROJECT_CHUNK = 4096  # splats per chunk of project_and_cull: its temporaries stay in cache
+
+
+@njit(parallel=True, **_OPTS_IEEE)
+def project_and_cull(means, radii, opacities, log_opacities, colours, cam, width, height, near,
+                     cutoff, alpha_min, min_radius, tab, boxes, visible, depths,
+                     radii2d):  # pragma: no cover - compiled
+    """Project Gaussians (mu2d = K E mu / z, r2d = f r / z) and fill the table, boxes,
+    visibility, depths and radii2d. ``radii`` = exp(log radii) and ``opacities`` = sigmoid(logits)
+    come from PyTorch (the reference's operations: vectorised, and bitwise the same), and
+    ``log_opacities`` (used only for the boxes of faint splats) from NumPy: a scalar log per
+    splat would stop LLVM from vectorising the box loop."""
+    n = means.shape[0]
+    for c in prange((n + PROJECT_CHUNK - 1) // PROJECT_CHUNK):
+        _project_chunk(c * PROJECT_CHUNK, min(n, (c + 1) * PROJECT_CHUNK), means, radii,
+                       opacities, log_opacities, colours, cam, width, height, near, cutoff,
+                       alpha_min, min_radius, tab, boxes, visible, depths, radii2d)
 
 
 @njit(parallel=True, **_OPTS_IEEE)
