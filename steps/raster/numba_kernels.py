@@ -327,15 +327,20 @@ def project_and_cull(means, radii, opacities, log_opacities, colours, cam, width
                        alpha_min, min_radius, tab, boxes, visible, depths, radii2d)
 
 
-@njit(parallel=True, **_OPTS_IEEE)
-def project_backward(means, radii2d, opacities, probs, cam, near, grads, g_means, g_log_radii,
-                     g_logits, g_colours, g_sem):  # pragma: no cover - compiled
-    """Chain rule from the splat gradients (d/du, d/dv, d/dr2d, d/dopacity, d/dfeatures [N, 4 + F])
-    to the raw parameters, given the forward's projected radii, opacities and class
-    probabilities; splats that drew nothing have zero gradients throughout."""
+@njit(**_OPTS_IEEE)
+def _project_backward_chunk(i0, i1, means, radii2d, opacities, probs, cam, near, grads, g_means,
+                            g_log_radii, g_logits, g_colours,
+                            g_sem):  # pragma: no cover - compiled
+    """:func:`project_backward` for splats i0 .. i1 - 1: one branch-free loop with unsigned
+    indices, called per chunk as :func:`_project_chunk` is (0.86-0.91 of the time of the
+    prange loop over splats it replaced; LLVM vectorises it only with flat output arrays, which
+    gained nothing more: the loop is bound by memory, not arithmetic), then the softmax backward
+    of the class probabilities."""
     one = means.dtype.type(1.0)
-    n_c = probs.shape[1]
-    for i in prange(means.shape[0]):
+    zero = means.dtype.type(0.0)
+    a = np.uint64(i0)
+    b = np.uint64(i1)
+    for i in range(a, b):
         gu = grads[i, 0]
         gv = grads[i, 1]
         gr = grads[i, 2]
@@ -347,9 +352,7 @@ def project_backward(means, radii2d, opacities, probs, cam, near, grads, g_means
         g_zs = -(g_xn * xn + g_yn * yn + gr * r2d) / zs  # xn = p0 / zs, yn, r2d = f r / zs
         g_p0 = g_xn / zs
         g_p1 = g_yn / zs
-        g_z = grads[i, 4 + 3]  # the depth feature
-        if z > near:
-            g_z += g_zs
+        g_z = grads[i, 4 + 3] + (g_zs if z > near else zero)  # the depth feature, and zs
         for c in range(3):  # p = E[:3, :3] mu + t
             g_means[i, c] = cam[5 + c] * g_p0 + cam[9 + c] * g_p1 + cam[13 + c] * g_z
         g_log_radii[i] = gr * r2d
@@ -357,12 +360,27 @@ def project_backward(means, radii2d, opacities, probs, cam, near, grads, g_means
         g_logits[i] = go * o * (one - o)
         for c in range(3):
             g_colours[i, c] = grads[i, 4 + c]
-        if n_c > 0:  # softmax backward: p (g - p . g)
-            dot = means.dtype.type(0.0)
+    n_c = probs.shape[1]
+    if n_c > 0:
+        for i in range(a, b):  # softmax backward: p (g - p . g)
+            dot = zero
             for c in range(n_c):
                 dot += probs[i, c] * grads[i, 8 + c]
             for c in range(n_c):
                 g_sem[i, c] = probs[i, c] * (grads[i, 8 + c] - dot)
+
+
+@njit(parallel=True, **_OPTS_IEEE)
+def project_backward(means, radii2d, opacities, probs, cam, near, grads, g_means, g_log_radii,
+                     g_logits, g_colours, g_sem):  # pragma: no cover - compiled
+    """Chain rule from the splat gradients (d/du, d/dv, d/dr2d, d/dopacity, d/dfeatures [N, 4 + F])
+    to the raw parameters, given the forward's projected radii, opacities and class
+    probabilities; splats that drew nothing have zero gradients throughout."""
+    n = means.shape[0]
+    for c in prange((n + PROJECT_CHUNK - 1) // PROJECT_CHUNK):
+        _project_backward_chunk(c * PROJECT_CHUNK, min(n, (c + 1) * PROJECT_CHUNK), means,
+                                radii2d, opacities, probs, cam, near, grads, g_means,
+                                g_log_radii, g_logits, g_colours, g_sem)
 
 
 @njit(**_OPTS)
