@@ -1102,8 +1102,9 @@ def sum_slots(slot_values, slot_hits, slot_splat, splat_start, n_chunks, out):  
         for i in range(i0, i1):
             for k in range(n_col):
                 out[i, k] = 0.0
-        for j in range(splat_start[i0], splat_start[i1]):
-            i = slot_splat[j]
+        for j in range(np.uint64(splat_start[i0]), np.uint64(splat_start[i1])):  # unsigned
+            # indices: no wrap-around selects
+            i = np.uint64(slot_splat[j])
             hit = slot_hits[j] > 0
             for k in range(n_col):
                 value = slot_values[j, k]  # loaded first, so that the select below vectorises
@@ -1124,8 +1125,8 @@ def sum_stats(slot_hits, slot_wsum, slot_splat, splat_start, radii2d, n_chunks, 
         for i in range(i0, i1):
             hits[i] = 0
             wsum[i] = 0.0
-        for j in range(splat_start[i0], splat_start[i1]):
-            i = slot_splat[j]
+        for j in range(np.uint64(splat_start[i0]), np.uint64(splat_start[i1])):  # unsigned
+            i = np.uint64(slot_splat[j])
             hits[i] += slot_hits[j]
             wsum[i] += slot_wsum[j]
         for i in range(i0, i1):
