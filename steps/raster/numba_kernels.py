@@ -426,7 +426,7 @@ def _radix_sort_packed(packed, tmp):  # pragma: no cover - compiled
     bytes of a (key, value, value) triple and issues one store instead of three."""
     n = packed.shape[0]
     count = np.zeros((4, 256), np.int32)
-    for j in range(n):
+    for j in range(np.uint64(n)):  # unsigned indices: no wrap-around selects
         x = np.uint32(packed[j] >> np.uint64(32))
         count[0, x & np.uint32(255)] += 1
         count[1, (x >> np.uint32(8)) & np.uint32(255)] += 1
@@ -443,7 +443,7 @@ def _radix_sort_packed(packed, tmp):  # pragma: no cover - compiled
             c = count[b, d]
             count[b, d] = total
             total += c
-        for j in range(n):
+        for j in range(np.uint64(n)):
             x = src[j]
             d = np.uint32(x >> shift) & np.uint32(255)
             pos = count[b, d]
@@ -461,14 +461,15 @@ def _sort_tile(depth_keys, raw_splat, raw_slot, e0, e1, packed, tmp, entry_key, 
     position into one uint64 word, 64-bit keys (float64 depths) by the three-array sort."""
     n = e1 - e0
     if depth_keys.itemsize == 4:
-        for j in range(n):
-            packed[e0 + j] = ((np.uint64(depth_keys[raw_splat[e0 + j]]) << np.uint64(32))
-                              | np.uint64(j))
+        b = np.uint64(e0)
+        for j in range(np.uint64(n)):  # unsigned indices: no wrap-around selects
+            packed[b + j] = ((np.uint64(depth_keys[np.uint64(raw_splat[b + j])]) << np.uint64(32))
+                             | j)
         res = _radix_sort_packed(packed[e0:e1], tmp[e0:e1])
-        for j in range(n):
-            src = e0 + np.int64(res[j] & np.uint64(0xFFFFFFFF))
-            entry_splat[e0 + j] = raw_splat[src]
-            entry_slot[e0 + j] = raw_slot[src]
+        for j in range(np.uint64(n)):
+            src = b + (res[j] & np.uint64(0xFFFFFFFF))
+            entry_splat[b + j] = raw_splat[src]
+            entry_slot[b + j] = raw_slot[src]
     else:
         for j in range(e0, e1):
             entry_splat[j] = raw_splat[j]
@@ -496,7 +497,8 @@ def bin_tiles(boxes, visible, depth_keys, n_tiles_x, n_tiles_y, n_chunks):  # pr
     counts = np.zeros((n_chunks, n_tiles), np.int64)
     per_splat = np.zeros(n + 1, np.int64)
     for c in prange(n_chunks):
-        for i in range(c * chunk, min(n, (c + 1) * chunk)):
+        for i in range(np.uint64(c * chunk), np.uint64(min(n, (c + 1) * chunk))):  # unsigned
+            # indices (here and below): no wrap-around selects
             if not visible[i]:
                 continue
             tx0 = boxes[i, 0] >> TILE_W_BITS  # boxes are non-negative: shifts, not floor division
@@ -505,8 +507,8 @@ def bin_tiles(boxes, visible, depth_keys, n_tiles_x, n_tiles_y, n_chunks):  # pr
             ty1 = boxes[i, 3] >> TILE_H_BITS
             for ty in range(ty0, ty1 + 1):
                 for tx in range(tx0, tx1 + 1):
-                    counts[c, ty * n_tiles_x + tx] += 1
-            per_splat[i + 1] = (tx1 - tx0 + 1) * (ty1 - ty0 + 1)
+                    counts[c, np.uint64(ty * n_tiles_x + tx)] += 1
+            per_splat[i + np.uint64(1)] = (tx1 - tx0 + 1) * (ty1 - ty0 + 1)
     tile_start = np.zeros(n_tiles + 1, np.int64)
     offsets = np.empty((n_chunks, n_tiles), np.int64)  # where chunk c starts writing in tile t
     total = 0
@@ -521,23 +523,23 @@ def bin_tiles(boxes, visible, depth_keys, n_tiles_x, n_tiles_y, n_chunks):  # pr
     raw_slot = np.empty(total, np.int32)
     slot_splat = np.empty(total, np.int32)
     for c in prange(n_chunks):
-        for i in range(c * chunk, min(n, (c + 1) * chunk)):
+        for i in range(np.uint64(c * chunk), np.uint64(min(n, (c + 1) * chunk))):
             if not visible[i]:
                 continue
             tx0 = boxes[i, 0] >> TILE_W_BITS
             tx1 = boxes[i, 1] >> TILE_W_BITS
             ty0 = boxes[i, 2] >> TILE_H_BITS
             ty1 = boxes[i, 3] >> TILE_H_BITS
-            slot = splat_start[i]
+            slot = np.uint64(splat_start[i])
             for ty in range(ty0, ty1 + 1):
                 for tx in range(tx0, tx1 + 1):
-                    t = ty * n_tiles_x + tx
-                    e = offsets[c, t]
-                    offsets[c, t] = e + 1
+                    t = np.uint64(ty * n_tiles_x + tx)
+                    e = np.uint64(offsets[c, t])
+                    offsets[c, t] = e + np.uint64(1)
                     raw_splat[e] = i
                     raw_slot[e] = slot
                     slot_splat[slot] = i
-                    slot += 1
+                    slot += np.uint64(1)
     narrow = depth_keys.itemsize == 4
     packed = np.empty(total if narrow else 0, np.uint64)
     tmp = np.empty(total if narrow else 0, np.uint64)
