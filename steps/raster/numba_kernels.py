@@ -28,9 +28,11 @@ kept and updated as bg <- bg + alpha_i (sum_f f_i g_f - bg) (the running blend
 B_f <- alpha_i f_i + (1 - alpha_i) B_f, weighted by g), instead of one blend per channel.
 Entries that drew nothing in the forward pass are skipped.
 
-Vectorisation notes (checked with ``inspect_asm``): the semantic-channel loops are left to LLVM's
-vectoriser. They index arrays with unsigned integers (a signed index costs a wrap-around select
-that stops the vectoriser), ``error_model="numpy"`` removes the division-by-zero exit, the
+Vectorisation notes (checked with ``inspect_asm``): the semantic-channel loops, the projection
+and the boxes are left to LLVM's vectoriser. They index arrays with unsigned integers (a signed
+index costs a wrap-around select that stops the vectoriser; the other kernels index unsigned
+too, for the selects alone), loops that should vectorise are sequential functions called per
+chunk from a prange loop (a prange loop itself was not vectorised), ``error_model="numpy"`` removes the division-by-zero exit, the
 reassociation flag lets sum reductions vectorise (a float max or an integer sum, which Numba
 widens to int64, would not), and every float scalar keeps the array dtype (an int - float32
 expression is float64 in Numba and halves the vector width). pip's Numba has no vector ``exp``:
