@@ -32,10 +32,11 @@ Vectorisation notes (checked with ``inspect_asm``): the semantic-channel loops, 
 and the boxes are left to LLVM's vectoriser. They index arrays with unsigned integers (a signed
 index costs a wrap-around select that stops the vectoriser; the other kernels index unsigned
 too, for the selects alone), loops that should vectorise are sequential functions called per
-chunk from a prange loop (a prange loop itself was not vectorised), ``error_model="numpy"`` removes the division-by-zero exit, the
-reassociation flag lets sum reductions vectorise (a float max or an integer sum, which Numba
-widens to int64, would not), and every float scalar keeps the array dtype (an int - float32
-expression is float64 in Numba and halves the vector width). pip's Numba has no vector ``exp``:
+chunk from a prange loop (a prange loop itself was not vectorised), ``error_model="numpy"``
+removes the division-by-zero exit, the reassociation flag lets sum reductions vectorise (a float
+max or an integer sum, which Numba widens to int64, would not), and every float scalar keeps the
+array dtype (an int - float32 expression is float64 in Numba and halves the vector width).
+pip's Numba has no vector ``exp``:
 float32 kernels use a polynomial (on scalars and vectors alike), float64 kernels (for checking)
 ``math.exp``. The colour and depth channels are fused into the splat loops; semantic channels get
 their own loops. The splat loops are inlined into the tile loops, and the table rows of entries a
