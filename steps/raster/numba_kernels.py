@@ -482,6 +482,14 @@ def _sort_tile(depth_keys, raw_splat, raw_slot, e0, e1, packed, tmp, entry_key, 
                            depth_keys.itemsize)
 
 
+@njit(inline="always", **_OPTS)
+def _tile_span(boxes, i):  # pragma: no cover - compiled
+    """(tx0, tx1, ty0, ty1): the tiles splat i's box touches (boxes are non-negative: shifts,
+    not floor division)."""
+    return (boxes[i, 0] >> TILE_W_BITS, boxes[i, 1] >> TILE_W_BITS, boxes[i, 2] >> TILE_H_BITS,
+            boxes[i, 3] >> TILE_H_BITS)
+
+
 @njit(parallel=True, **_OPTS)
 def bin_tiles(boxes, visible, depth_keys, n_tiles_x, n_tiles_y, n_chunks):  # pragma: no cover
     """Entries grouped by tile and sorted front to back inside a tile by (depth, index).
@@ -507,10 +515,7 @@ def bin_tiles(boxes, visible, depth_keys, n_tiles_x, n_tiles_y, n_chunks):  # pr
             # indices (here and below): no wrap-around selects
             if not visible[i]:
                 continue
-            tx0 = boxes[i, 0] >> TILE_W_BITS  # boxes are non-negative: shifts, not floor division
-            tx1 = boxes[i, 1] >> TILE_W_BITS
-            ty0 = boxes[i, 2] >> TILE_H_BITS
-            ty1 = boxes[i, 3] >> TILE_H_BITS
+            tx0, tx1, ty0, ty1 = _tile_span(boxes, i)
             for ty in range(ty0, ty1 + 1):
                 for tx in range(tx0, tx1 + 1):
                     counts[c, np.uint64(ty * n_tiles_x + tx)] += 1
@@ -538,10 +543,7 @@ def bin_tiles(boxes, visible, depth_keys, n_tiles_x, n_tiles_y, n_chunks):  # pr
             splat_start[i] = slot
             if not visible[i]:
                 continue
-            tx0 = boxes[i, 0] >> TILE_W_BITS
-            tx1 = boxes[i, 1] >> TILE_W_BITS
-            ty0 = boxes[i, 2] >> TILE_H_BITS
-            ty1 = boxes[i, 3] >> TILE_H_BITS
+            tx0, tx1, ty0, ty1 = _tile_span(boxes, i)
             for ty in range(ty0, ty1 + 1):
                 for tx in range(tx0, tx1 + 1):
                     t = np.uint64(ty * n_tiles_x + tx)
@@ -604,19 +606,23 @@ _vstore_run = vstore16 if ROWS_PER_VECTOR == 2 else vstore
 
 
 @njit(inline="always", **_OPTS)
-def _columns(st, u, s, cut2):  # pragma: no cover - compiled
-    """A splat's per-lane constants over a run vector (lane = tile column, the same in every
-    step): (dx, dx^2, cut2 - dx^2, the column part of the falloff argument)."""
+def _splat_setup(st, q0, u, v, s, cut2, o):  # pragma: no cover - compiled
+    """What a splat's run needs before its first step, for forward and backward: its per-lane
+    constants over a run vector (lane = tile column, the same in every step: dx, dx^2,
+    cut2 - dx^2, the column part of the falloff argument), the row offsets dy of the first step
+    (carried from step to step with one addition) and the opacity times falloff_scale."""
     dx = _vload_run(st, S_XQ * SLOT) - u
     dx2 = dx * dx
-    return dx, dx2, cut2 - dx2, dx2 * (s * -0.125) + _EXP_SHIFT
+    dy = _vload_run(st, S_YQ * SLOT + q0) - v
+    return (dx, dx2, cut2 - dx2, dx2 * (s * -0.125) + _EXP_SHIFT, dy,
+            o * falloff_scale(o))
 
 
 @njit(inline="always", **_OPTS)
 def _alpha(dy, dx2, rem, tc, s, o_scaled, alpha_max):  # pragma: no cover - compiled
     """(dy^2, G / falloff_scale, o G, alpha, inside the cut-off) over the RUN_LANES pixels of a
-    step whose row offsets are dy (``_columns`` gives dx2, rem and tc; o_scaled is the opacity
-    times falloff_scale): the one alpha computation of forward and backward."""
+    step whose row offsets are dy (``_splat_setup`` gives dx2, rem, tc and o_scaled): the one
+    alpha computation of forward and backward."""
     dy2 = dy * dy
     g = falloff(dy2 * (s * -0.125) + tc, dx2, dy2, s)
     a_raw = g * o_scaled
@@ -639,9 +645,7 @@ def _forward_splat(st, q0, nq, u, v, s, cut2, o, alpha_max, alpha_min, t_min, k,
     the index of the last splat drawn (as a float)."""
     n_hit = 0
     w_sum = vfill(_vload_run(st, S_XQ * SLOT), 0.0)
-    _, dx2, rem, tc = _columns(st, u, s, cut2)
-    dy = _vload_run(st, S_YQ * SLOT + q0) - v  # carried from step to step (one add)
-    o_scaled = o * falloff_scale(o)
+    _, dx2, rem, tc, dy, o_scaled = _splat_setup(st, q0, u, v, s, cut2, o)
     for j in range(0, nq, RUN_LANES):
         q = q0 + j
         _, _, _, a, inside = _alpha(dy, dx2, rem, tc, s, o_scaled, alpha_max)
@@ -744,12 +748,10 @@ def _backward_splat(st, q0, nq, u, v, s, cut2, o, alpha_max, alpha_min, k, f0, f
     With ``keep`` (semantic channels follow) the geometry sums are left to
     :func:`_backward_geometry` and alpha, T, 1 / (1 - alpha), G / falloff_scale and the partial
     dL/dalpha go to the buffer slots."""
-    zero = vfill(_vload_run(st, S_XQ * SLOT), 0.0)
-    sx, sy, sd, so = zero, zero, zero, zero
+    dx, dx2, rem, tc, dy, o_scaled = _splat_setup(st, q0, u, v, s, cut2, o)
+    zero = vfill(dx, 0.0)
+    sy, sd, so = zero, zero, zero
     s0, s1, s2, s3 = zero, zero, zero, zero
-    dx, dx2, rem, tc = _columns(st, u, s, cut2)
-    dy = _vload_run(st, S_YQ * SLOT + q0) - v  # carried from step to step (one add)
-    o_scaled = o * falloff_scale(o)
     for j in range(0, nq, RUN_LANES):
         q = q0 + j
         dy2, a, t, inv, gm, d, w = _backward_step(st, q, dy, dx2, rem, tc, s, o_scaled,
