@@ -483,11 +483,69 @@ def _sort_tile(depth_keys, raw_splat, raw_slot, e0, e1, packed, tmp, entry_key, 
 
 
 @njit(inline="always", **_OPTS)
-def _tile_span(boxes, i):  # pragma: no cover - compiled
-    """(tx0, tx1, ty0, ty1): the tiles splat i's box touches (boxes are non-negative: shifts,
-    not floor division)."""
-    return (boxes[i, 0] >> TILE_W_BITS, boxes[i, 1] >> TILE_W_BITS, boxes[i, 2] >> TILE_H_BITS,
-            boxes[i, 3] >> TILE_H_BITS)
+def _tile_span(boxes, visible, i):  # pragma: no cover - compiled
+    """(tx0, tx1, ty0, ty1, v): the tiles splat i's box touches and v = 1 if it is visible;
+    (0, 0, 0, 0, 0) if it is not, so that callers can use the span without a branch (boxes of
+    visible splats are non-negative: shifts, not floor division)."""
+    v = visible[i]
+    return ((boxes[i, 0] >> TILE_W_BITS) if v else 0, (boxes[i, 1] >> TILE_W_BITS) if v else 0,
+            (boxes[i, 2] >> TILE_H_BITS) if v else 0, (boxes[i, 3] >> TILE_H_BITS) if v else 0,
+            np.int64(v))
+
+
+@njit(**_OPTS)
+def _count_chunk(boxes, visible, i0, i1, n_tiles_x, n_tiles_y, cells, counts):
+    # pragma: no cover - compiled
+    """counts[t] = entries of splats i0 .. i1 - 1 in tile t; returns their total. Each splat adds
+    +-1 at the four corners of its tile rectangle in a (n_tiles_y + 1) x (n_tiles_x + 1)
+    difference grid ``cells`` (four increments, no loop over its tiles: no mispredicted trip
+    counts), and a 2-D prefix sum turns the grid into counts."""
+    grid_w = np.uint64(n_tiles_x + 1)
+    cells[:] = 0
+    run = 0
+    one = np.uint64(1)
+    for i in range(np.uint64(i0), np.uint64(i1)):  # unsigned indices: no wrap-around selects
+        tx0, tx1, ty0, ty1, v = _tile_span(boxes, visible, i)
+        top = np.uint64(ty0) * grid_w
+        bottom = np.uint64(ty1 + 1) * grid_w
+        cells[top + np.uint64(tx0)] += v
+        cells[top + np.uint64(tx1) + one] -= v
+        cells[bottom + np.uint64(tx0)] -= v
+        cells[bottom + np.uint64(tx1) + one] += v
+        run += v * (tx1 - tx0 + 1) * (ty1 - ty0 + 1)
+    for ty in range(n_tiles_y):
+        acc = 0
+        for tx in range(n_tiles_x):
+            acc += cells[ty * (n_tiles_x + 1) + tx]
+            above = counts[(ty - 1) * n_tiles_x + tx] if ty > 0 else 0
+            counts[ty * n_tiles_x + tx] = acc + above
+    return run
+
+
+@njit(**_OPTS)
+def _place_chunk(boxes, visible, i0, i1, n_tiles_x, slot0, offsets, raw_splat, raw_slot,
+                 slot_splat, splat_start):  # pragma: no cover - compiled
+    """Writes the entries of splats i0 .. i1 - 1 (tile by tile, row-major) at offsets[t] of
+    their tiles (advancing them), and their slots from slot0 on. (A fixed, branch-free loop of
+    four steps for the 98% of splats touching at most four tiles measured 1.3x slower on one
+    thread, a single loop over the splat's tiles the same: this pass is not bound by its
+    mispredicted trip counts.)"""
+    slot = np.uint64(slot0)
+    one = np.uint64(1)
+    for i in range(np.uint64(i0), np.uint64(i1)):  # unsigned indices: no wrap-around selects
+        splat_start[i] = slot
+        tx0, tx1, ty0, ty1, v = _tile_span(boxes, visible, i)
+        if not v:
+            continue
+        for ty in range(ty0, ty1 + 1):
+            for tx in range(tx0, tx1 + 1):
+                t = np.uint64(ty * n_tiles_x + tx)
+                e = np.uint64(offsets[t])
+                offsets[t] = e + one
+                raw_splat[e] = i
+                raw_slot[e] = slot
+                slot_splat[slot] = i
+                slot += one
 
 
 @njit(parallel=True, **_OPTS)
@@ -497,12 +555,12 @@ def bin_tiles(boxes, visible, depth_keys, n_tiles_x, n_tiles_y, n_chunks):  # pr
     ``depth_keys`` are unsigned keys that order like the depths (the bit patterns of positive
     float depths). Returns tile_start [T + 1], entry_splat [E] (input index of each entry's splat),
     splat_start [N + 1], slot_splat [E] (the splat of each slot) and entry_slot [E]: where each
-    entry's per-entry outputs go in
-    splat-major order (splat i owns slots splat_start[i] .. splat_start[i + 1] - 1, tile by
-    tile), so that the per-splat sums read contiguous memory. Splats are counted and placed by
-    ``n_chunks`` contiguous chunks in parallel; the result does not depend on ``n_chunks``.
-    splat_start is written by the placing pass from each chunk's entry count, not by a serial
-    prefix sum over the splats (interleaved, two threads: 0.89-0.96 of the binning time)."""
+    entry's per-entry outputs go in splat-major order (splat i owns slots splat_start[i] ..
+    splat_start[i + 1] - 1, tile by tile), so that the per-splat sums read contiguous memory.
+    Splats are counted (:func:`_count_chunk`) and placed (:func:`_place_chunk`) by ``n_chunks``
+    contiguous chunks in parallel, then each tile is sorted; the result does not depend on
+    ``n_chunks``. splat_start is written by the placing pass from each chunk's entry count, not
+    by a serial prefix sum over the splats."""
     n = boxes.shape[0]
     n_tiles = n_tiles_x * n_tiles_y
     n_chunks = max(1, min(n_chunks, n))
@@ -510,17 +568,10 @@ def bin_tiles(boxes, visible, depth_keys, n_tiles_x, n_tiles_y, n_chunks):  # pr
     counts = np.zeros((n_chunks, n_tiles), np.int64)
     chunk_entries = np.zeros(n_chunks + 1, np.int64)
     for c in prange(n_chunks):
-        run = 0
-        for i in range(np.uint64(c * chunk), np.uint64(min(n, (c + 1) * chunk))):  # unsigned
-            # indices (here and below): no wrap-around selects
-            if not visible[i]:
-                continue
-            tx0, tx1, ty0, ty1 = _tile_span(boxes, i)
-            for ty in range(ty0, ty1 + 1):
-                for tx in range(tx0, tx1 + 1):
-                    counts[c, np.uint64(ty * n_tiles_x + tx)] += 1
-            run += (tx1 - tx0 + 1) * (ty1 - ty0 + 1)
-        chunk_entries[c + 1] = run
+        cells = np.empty((n_tiles_y + 1) * (n_tiles_x + 1), np.int64)
+        chunk_entries[c + 1] = _count_chunk(boxes, visible, min(n, c * chunk),
+                                            min(n, (c + 1) * chunk), n_tiles_x, n_tiles_y, cells,
+                                            counts[c])
     tile_start = np.zeros(n_tiles + 1, np.int64)
     offsets = np.empty((n_chunks, n_tiles), np.int64)  # where chunk c starts writing in tile t
     total = 0
@@ -538,21 +589,9 @@ def bin_tiles(boxes, visible, depth_keys, n_tiles_x, n_tiles_y, n_chunks):  # pr
     raw_slot = np.empty(total, np.int32)
     slot_splat = np.empty(total, np.int32)
     for c in prange(n_chunks):
-        slot = np.uint64(chunk_entries[c])
-        for i in range(np.uint64(c * chunk), np.uint64(min(n, (c + 1) * chunk))):
-            splat_start[i] = slot
-            if not visible[i]:
-                continue
-            tx0, tx1, ty0, ty1 = _tile_span(boxes, i)
-            for ty in range(ty0, ty1 + 1):
-                for tx in range(tx0, tx1 + 1):
-                    t = np.uint64(ty * n_tiles_x + tx)
-                    e = np.uint64(offsets[c, t])
-                    offsets[c, t] = e + np.uint64(1)
-                    raw_splat[e] = i
-                    raw_slot[e] = slot
-                    slot_splat[slot] = i
-                    slot += np.uint64(1)
+        _place_chunk(boxes, visible, min(n, c * chunk), min(n, (c + 1) * chunk), n_tiles_x,
+                     chunk_entries[c], offsets[c], raw_splat, raw_slot, slot_splat,
+                     splat_start)
     narrow = depth_keys.itemsize == 4
     packed = np.empty(total if narrow else 0, np.uint64)
     tmp = np.empty(total if narrow else 0, np.uint64)
