@@ -284,15 +284,14 @@ def test_semantics_and_label_helpers():
 
 def test_memory_is_linear_in_entries_and_pixels():
     # The plan holds O(splats + tile entries + pixels) numbers, never splats x pixels.
-    from steps.raster.numba_backend import activations, build_plan, camera_vector
+    from steps.raster.numba_backend import build_plan, camera_vector
 
     scene = room_scene(20000, seed=1, ref_width=160)
     cam = pinhole_camera(160, 120)
-    radii, opacities, probs = activations(scene.log_radii, scene.logit_opacities,
-                                          torch.zeros(20000, 0), torch.float32)
-    plan = build_plan(scene.means.detach().numpy(), radii, opacities,
-                      scene.colours.detach().numpy(), probs, camera_vector(cam, torch.float32),
-                      160, 120, RasterSettings())
+    plan = build_plan(scene.means.detach().numpy(), scene.log_radii.detach().numpy().ravel(),
+                      scene.logit_opacities.detach().numpy().ravel(),
+                      scene.colours.detach().numpy(), np.zeros((20000, 0), np.float32),
+                      camera_vector(cam, torch.float32), 160, 120, RasterSettings())
     n_entries = plan.entry_splat.shape[0]
     total = sum(a.size for a in vars(plan).values() if hasattr(a, "size"))
     assert total <= 20 * 20000 + 4 * n_entries + 4 * 160 * 120

@@ -1,9 +1,9 @@
 """Autograd glue between PyTorch and the Numba kernels (CPU, float32 or float64).
 
-The whole render is one autograd function: projection, culling, sorting, binning and compositing
-run in Numba, and so does the backward, down to the raw parameters (means, log radii, logit
-opacities, colours, semantic logits); only the activations (exp, sigmoid, softmax) are PyTorch's
-vectorised ops. The camera is not differentiated on this backend.
+The whole render is one autograd function: the activations exp and sigmoid, projection, culling,
+sorting, binning and compositing run in Numba, and so does the backward, down to the raw
+parameters (means, log radii, logit opacities, colours, semantic logits); only the class softmax
+is PyTorch's. The camera is not differentiated on this backend.
 """
 
 from __future__ import annotations
@@ -39,6 +39,7 @@ class _Plan:
     n_tiles_x: int
     n_feat: int
     radii2d: np.ndarray  # [N] projected radii
+    opacities: np.ndarray  # [N] sigmoid(logits), as the kernels computed them
 
 
 _PHASES: list[dict[str, float]] = []  # innermost active phase_times() dict last
@@ -80,11 +81,11 @@ def camera_vector(camera: Camera, dtype: torch.dtype) -> np.ndarray:
     return torch.cat([k[0, :3], k[1, 1:3], e[:3, :].reshape(-1)]).contiguous().numpy()
 
 
-def build_plan(means: np.ndarray, radii: np.ndarray, opacities: np.ndarray, colours: np.ndarray,
+def build_plan(means: np.ndarray, log_radii: np.ndarray, logits: np.ndarray, colours: np.ndarray,
                probs: np.ndarray, cam: np.ndarray, width: int, height: int,
                settings: RasterSettings) -> _Plan:
     """Project, cull and bin into depth-sorted tile lists (arrays of one dtype: means [N, 3],
-    radii = exp(log radii) [N], opacities [N], colours [N, 3], class probabilities [N, C], C >= 0)."""
+    log radii [N], opacity logits [N], colours [N, 3], class probabilities [N, C], C >= 0)."""
     n = means.shape[0]
     n_sem = probs.shape[1]
     dt = means.dtype.type
@@ -93,13 +94,13 @@ def build_plan(means: np.ndarray, radii: np.ndarray, opacities: np.ndarray, colo
     visible = np.zeros(n, np.bool_)
     depths = np.empty(n, means.dtype)
     radii2d = np.zeros(n, means.dtype)
+    opacities = np.empty(n, means.dtype)
     t0 = time.perf_counter()
     if n > 0:
-        with np.errstate(divide="ignore"):  # log(0) = -inf: such splats are culled anyway
-            log_opacities = np.log(opacities)
-        nk.project_and_cull(means, radii, opacities, log_opacities, colours, cam, width, height,
+        nk.project_and_cull(means, log_radii, logits, colours, cam, width, height,
                             dt(settings.near), dt(settings.cutoff_sigma), dt(settings.alpha_min),
-                            dt(settings.min_radius2d), tab, boxes, visible, depths, radii2d)
+                            dt(settings.min_radius2d), tab, boxes, visible, depths, radii2d,
+                            opacities)
     feats = np.empty((n, 0), means.dtype)
     if n_sem > 0:  # full features are needed only for the semantic channels
         feats = np.concatenate([tab[:, nk.T_F0:nk.T_F0 + nk.N_BASE], probs], axis=1)
@@ -114,22 +115,21 @@ def build_plan(means: np.ndarray, radii: np.ndarray, opacities: np.ndarray, colo
     tile_order = nk.interleaved_tiles(n_tiles_x * n_tiles_y, threads)
     _lap("bin", t0)
     return _Plan(tab, feats, tile_start, entry_splat, splat_start, slot_splat, entry_slot,
-                 tile_order, n_tiles_x, nk.N_BASE + n_sem, radii2d)
+                 tile_order, n_tiles_x, nk.N_BASE + n_sem, radii2d, opacities)
 
 
-def activations(log_radii: Tensor, logit_opacities: Tensor, semantic_logits: Tensor,
-                dtype: torch.dtype) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """(radii = exp(log radii) [N], opacities = sigmoid(logits) [N], class probabilities =
-    softmax(semantic logits) [N, C]) as NumPy arrays, computed by PyTorch exactly as the
-    reference's projection computes them (vectorised: scalar exp calls in the Numba projection
-    cost more than the rest of it)."""
-    n = log_radii.shape[0]
+def class_probabilities(semantic_logits: Tensor, dtype: torch.dtype) -> np.ndarray:
+    """softmax(semantic logits) [N, C] as a NumPy array, by the reference's own op (a vectorised
+    exp over N x C values, and C is 0 without semantics)."""
     with torch.no_grad():
-        radii = torch.exp(log_radii.detach().to(dtype).reshape(n))
-        opacities = torch.sigmoid(logit_opacities.detach().to(dtype).reshape(n))
         sem = semantic_logits.detach().to(dtype)
         probs = torch.softmax(sem, dim=-1) if sem.shape[1] > 0 else sem
-    return radii.contiguous().numpy(), opacities.contiguous().numpy(), probs.contiguous().numpy()
+    return probs.contiguous().numpy()
+
+
+def _vector(t: Tensor, dtype: torch.dtype) -> np.ndarray:
+    """[N] or [N, 1] as a contiguous [N] array."""
+    return _numpy(t.reshape(t.shape[0]), dtype)
 
 
 def rasterize_numba(
@@ -173,10 +173,10 @@ class _NumbaRaster(torch.autograd.Function):
         ctx.set_materialize_grads(False)  # unused outputs get no zero-filled gradients
         dtype = means.dtype
         n = means.shape[0]
-        radii, opacities, probs = activations(log_radii, logit_opacities, semantic_logits, dtype)
+        probs = class_probabilities(semantic_logits, dtype)
         means_np = _numpy(means, dtype)
-        plan = build_plan(means_np, radii, opacities, _numpy(colours, dtype), probs, cam, width,
-                          height, settings)
+        plan = build_plan(means_np, _vector(log_radii, dtype), _vector(logit_opacities, dtype),
+                          _numpy(colours, dtype), probs, cam, width, height, settings)
         np_dtype = plan.tab.dtype
         dt = np_dtype.type
         out_feat = np.zeros((height, width, plan.n_feat), np_dtype)
@@ -199,7 +199,7 @@ class _NumbaRaster(torch.autograd.Function):
                      _threads(), hits, wsum, drawn_radii)
         _lap("stats", t0)
         ctx.plan = plan
-        ctx.arrays = (means_np, opacities, probs)
+        ctx.arrays = (means_np, plan.opacities, probs)
         ctx.cam = cam
         ctx.entry_hits = entry_hits
         ctx.slot_hits = slot_hits

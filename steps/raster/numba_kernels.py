@@ -53,6 +53,7 @@ from numba import njit, prange, types
 from numba.core import cgutils
 from numba.extending import intrinsic, overload
 
+from .numba_math import act_exp, log_sigmoid, sigmoid
 from .simd import (LANES, Vec, host_has_avx512, vcount, vfill, vfold, vget, vload, vload16,
                    vmin, vselect, vset, vstore, vstore16, vsum, vsum8)
 
@@ -273,14 +274,16 @@ def _project_one(means, i, cam, near):  # pragma: no cover - compiled
 
 
 @njit(**_OPTS_IEEE)
-def _project_chunk(i0, i1, means, radii, opacities, log_opacities, colours, cam, width, height,
-                   near, cutoff, alpha_min, min_radius, tab, boxes, visible, depths,
-                   radii2d):  # pragma: no cover - compiled
-    """:func:`project_and_cull` for splats i0 .. i1 - 1, in three loops: the projection and the
-    boxes branch-free and vectorised by LLVM (the divisions, roundings and square roots), then
-    the table rows (scalar stores). A function of its own, called per chunk from the parallel
-    loop, with unsigned indices: written as prange loops, or with signed indices (wrap-around
-    selects), the box loop is not vectorised and costs twice as much."""
+def _project_chunk(i0, i1, means, log_radii, logits, colours, cam, width, height, near, cutoff,
+                   alpha_min, min_radius, tab, boxes, visible, depths, radii2d,
+                   opacities):  # pragma: no cover - compiled
+    """:func:`project_and_cull` for splats i0 .. i1 - 1, in four loops: the activations, the
+    projection and the boxes branch-free and vectorised by LLVM (the exponentials, divisions,
+    roundings and square roots), then the table rows (scalar stores). A function of its own,
+    called per chunk from the parallel loop, with unsigned indices: written as prange loops, or
+    with signed indices (wrap-around selects), the box loop is not vectorised and costs twice as
+    much. The activations have a loop of their own: inside the projection loop they made the
+    chunk 2-3x slower."""
     focal = means.dtype.type(0.5) * (cam[0] + cam[3])
     log_amin = math.log(alpha_min)
     o_faint = alpha_min * math.exp(0.5 * cutoff * cutoff)
@@ -288,16 +291,21 @@ def _project_chunk(i0, i1, means, radii, opacities, log_opacities, colours, cam,
     b = np.uint64(i1)
     us = np.empty(i1 - i0, means.dtype)  # by position in the chunk
     vs = np.empty(i1 - i0, means.dtype)
+    log_os = np.empty(i1 - i0, means.dtype)
     flat_boxes = boxes.reshape(-1)
+    for i in range(a, b):
+        radii2d[i] = act_exp(log_radii[i])  # the radius, until the next loop divides it by z
+        opacities[i] = sigmoid(logits[i])
+        log_os[i - a] = log_sigmoid(logits[i])
     for i in range(a, b):
         p0, p1, z, zs, xn, yn = _project_one(means, i, cam, near)
         us[i - a] = cam[0] * xn + cam[1] * yn + cam[2]
         vs[i - a] = cam[3] * yn + cam[4]
-        radii2d[i] = focal * radii[i] / zs
+        radii2d[i] = focal * radii2d[i] / zs
         depths[i] = z
     for i in range(a, b):
         vis, x0, x1, y0, y1 = _box(us[i - a], vs[i - a], radii2d[i], opacities[i],
-                                   log_opacities[i], depths[i], width, height, near, cutoff,
+                                   log_os[i - a], depths[i], width, height, near, cutoff,
                                    alpha_min, log_amin, o_faint, min_radius)
         visible[i] = vis
         q = np.uint64(4) * i
@@ -315,19 +323,18 @@ PROJECT_CHUNK = 4096  # splats per chunk of project_and_cull: its temporaries st
 
 
 @njit(parallel=True, **_OPTS_IEEE)
-def project_and_cull(means, radii, opacities, log_opacities, colours, cam, width, height, near,
-                     cutoff, alpha_min, min_radius, tab, boxes, visible, depths,
-                     radii2d):  # pragma: no cover - compiled
-    """Project Gaussians (mu2d = K E mu / z, r2d = f r / z) and fill the table, boxes,
-    visibility, depths and radii2d. ``radii`` = exp(log radii) and ``opacities`` = sigmoid(logits)
-    come from PyTorch (the reference's operations: vectorised, and bitwise the same), and
-    ``log_opacities`` (used only for the boxes of faint splats) from NumPy: a scalar log per
-    splat would stop LLVM from vectorising the box loop."""
+def project_and_cull(means, log_radii, logits, colours, cam, width, height, near, cutoff,
+                     alpha_min, min_radius, tab, boxes, visible, depths, radii2d,
+                     opacities):  # pragma: no cover - compiled
+    """Project Gaussians (r = exp(log r), o = sigmoid(logit), mu2d = K E mu / z, r2d = f r / z)
+    and fill the table, boxes, visibility, depths, radii2d and opacities. The activations are
+    :mod:`steps.raster.numba_math`'s vectorisable ones (in float32 within 2 ulp of PyTorch's;
+    the faint-splat boxes take log(o) from the logit directly)."""
     n = means.shape[0]
     for c in prange((n + PROJECT_CHUNK - 1) // PROJECT_CHUNK):
-        _project_chunk(c * PROJECT_CHUNK, min(n, (c + 1) * PROJECT_CHUNK), means, radii,
-                       opacities, log_opacities, colours, cam, width, height, near, cutoff,
-                       alpha_min, min_radius, tab, boxes, visible, depths, radii2d)
+        _project_chunk(c * PROJECT_CHUNK, min(n, (c + 1) * PROJECT_CHUNK), means, log_radii,
+                       logits, colours, cam, width, height, near, cutoff, alpha_min, min_radius,
+                       tab, boxes, visible, depths, radii2d, opacities)
 
 
 @njit(**_OPTS_IEEE)

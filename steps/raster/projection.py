@@ -49,7 +49,8 @@ def project(
     k = camera.intrinsics.to(means)
     e = camera.world_to_camera.to(means)
     # Written out per component, in the operation order of the Numba kernel, so that both round
-    # identically (a matmul would not): the backends then see bitwise equal splats.
+    # identically (a matmul would not): the backends then see bitwise equal centres and depths
+    # (radii and opacities may differ in the last bit: the Numba path has its own float32 exp).
     x, y, z_w = means[:, 0], means[:, 1], means[:, 2]
     p0 = e[0, 0] * x + e[0, 1] * y + e[0, 2] * z_w + e[0, 3]
     p1 = e[1, 0] * x + e[1, 1] * y + e[1, 2] * z_w + e[1, 3]
