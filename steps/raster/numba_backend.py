@@ -20,7 +20,6 @@ from torch import Tensor
 
 from . import numba_kernels as nk
 from .memory import keep_freed_memory
-from .projection import COLOUR_SLICE, DEPTH_CHANNEL, SEMANTIC_START
 from .types import Camera, RasterSettings
 
 
@@ -144,8 +143,8 @@ def rasterize_numba(
     """Render one camera: (colour [H, W, 3], depth [H, W], silhouette [H, W], semantics
     [H, W, C], n_pixels [N] int32, weight_sum [N], radii2d [N] (0 where the splat drew nothing));
     the last three are detached statistics. The images are separate outputs of one autograd
-    function (views of one buffer), so that no slice or ``1 - T`` of theirs needs a backward of
-    its own."""
+    function (separate contiguous arrays), so that no slice or ``1 - T`` of theirs needs a
+    backward of its own, and a loss reads them without strides."""
     if camera.intrinsics.requires_grad or camera.world_to_camera.requires_grad:
         raise ValueError("the numba backend does not differentiate the camera; "
                          "use backend='reference' for camera gradients")
@@ -179,7 +178,12 @@ class _NumbaRaster(torch.autograd.Function):
                           _numpy(colours, dtype), probs, cam, width, height, settings)
         np_dtype = plan.tab.dtype
         dt = np_dtype.type
-        out_feat = np.zeros((height, width, plan.n_feat), np_dtype)
+        n_sem = plan.n_feat - nk.N_BASE
+        # Every pixel is written by its tile. Separate contiguous images: a loss reads them
+        # without strides.
+        out_colour = np.empty((height, width, 3), np_dtype)
+        out_depth = np.empty((height, width), np_dtype)
+        out_sem = np.empty((height, width, n_sem), np_dtype)
         out_trans = np.empty((height, width), np_dtype)
         out_last = np.empty((height, width), np.int32)
         n_entries = plan.entry_splat.shape[0]
@@ -189,8 +193,9 @@ class _NumbaRaster(torch.autograd.Function):
         t0 = time.perf_counter()
         nk.forward_tiles(plan.tab, plan.feats, plan.tile_start, plan.entry_splat, plan.entry_slot,
                          plan.tile_order, width, height, plan.n_tiles_x, dt(settings.alpha_max),
-                         dt(settings.alpha_min), dt(settings.transmittance_min), out_feat,
-                         out_trans, out_last, entry_hits, slot_hits, slot_wsum)
+                         dt(settings.alpha_min), dt(settings.transmittance_min), out_colour,
+                         out_depth, out_sem, out_trans, out_last, entry_hits, slot_hits,
+                         slot_wsum)
         t0 = _lap("forward", t0)
         hits = np.empty(n, np.int32)
         wsum = np.empty(n, np_dtype)
@@ -209,10 +214,9 @@ class _NumbaRaster(torch.autograd.Function):
         ctx.shapes = (log_radii.shape, logit_opacities.shape)
         stats = (torch.from_numpy(hits), torch.from_numpy(wsum), torch.from_numpy(drawn_radii))
         ctx.mark_non_differentiable(*stats)
-        feat = torch.from_numpy(out_feat)
         silhouette = torch.from_numpy(np.subtract(dt(1.0), out_trans))
-        return (feat[..., COLOUR_SLICE], feat[..., DEPTH_CHANNEL], silhouette,
-                feat[..., SEMANTIC_START:], *stats)
+        return (torch.from_numpy(out_colour), torch.from_numpy(out_depth), silhouette,
+                torch.from_numpy(out_sem), *stats)
 
     @staticmethod
     def backward(ctx, g_colour, g_depth, g_silhouette, g_semantics, _g_hits, _g_wsum,

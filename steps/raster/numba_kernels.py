@@ -996,12 +996,15 @@ LIVE_CHECK = 32  # entries between two updates of a tile's live rows (a power of
 
 @njit(parallel=True, fastmath=_REASSOC, **_OPTS)
 def forward_tiles(tab, feats, tile_start, entry_splat, entry_slot, tile_order, width, height,
-                  n_tiles_x, alpha_max, alpha_min, t_min, out_feat, out_trans, out_last,
-                  entry_hits, slot_hits, slot_wsum):  # pragma: no cover - compiled
-    """Composite every tile front to back; fills the images and the per-entry statistics
+                  n_tiles_x, alpha_max, alpha_min, t_min, out_colour, out_depth, out_sem,
+                  out_trans, out_last, entry_hits, slot_hits,
+                  slot_wsum):  # pragma: no cover - compiled
+    """Composite every tile front to back; fills the images (colour [H, W, 3], depth [H, W],
+    semantics [H, W, C], transmittance and last contributor [H, W]: separate contiguous arrays,
+    so that the caller's losses read them without strides) and the per-entry statistics
     (pixels reached, by entry and by slot; summed weight, by slot: unwritten ones stay 0).
     ``feats`` (sorted) is read only for semantic channels beyond the table's colour and depth."""
-    n_sem = out_feat.shape[2] - N_BASE
+    n_sem = out_sem.shape[2]
     n_tiles = tile_start.shape[0] - 1
     for it in prange(n_tiles):
         t = tile_order[it]
@@ -1061,10 +1064,11 @@ def forward_tiles(tab, feats, tile_start, entry_splat, entry_slot, tile_order, w
                 q = r * TILE_W + c
                 out_trans[oy + r, ox + c] = abs(st[S_TRANS * SLOT + q])
                 out_last[oy + r, ox + c] = np.int32(st[S_LAST * SLOT + q])
-                for f in range(N_BASE):
-                    out_feat[oy + r, ox + c, f] = st[(S_ACC + f) * SLOT + q]
+                for f in range(3):
+                    out_colour[oy + r, ox + c, f] = st[(S_ACC + f) * SLOT + q]
+                out_depth[oy + r, ox + c] = st[(S_ACC + 3) * SLOT + q]
                 for f in range(n_sem):
-                    out_feat[oy + r, ox + c, N_BASE + f] = sem[f * SLOT + q]
+                    out_sem[oy + r, ox + c, f] = sem[f * SLOT + q]
 
 
 @njit(inline="always", **_OPTS)
