@@ -464,22 +464,21 @@ def _radix_sort_packed(packed, tmp):  # pragma: no cover - compiled
 
 
 @njit(inline="always", **_OPTS)
-def _sort_tile(depth_keys, raw_splat, raw_slot, e0, e1, packed, tmp, entry_key, entry_splat,
-               entry_slot):  # pragma: no cover - compiled
-    """Entries e0 .. e1 - 1 of one tile (in index order in raw_splat / raw_slot) into
-    entry_splat / entry_slot, stably sorted by depth key: 32-bit keys packed with the entry's
-    position into one uint64 word, 64-bit keys (float64 depths) by the three-array sort."""
+def _sort_tile(depth_keys, raw_splat, raw_slot, slot_splat, e0, e1, packed, tmp, entry_key,
+               entry_splat, entry_slot):  # pragma: no cover - compiled
+    """Entries e0 .. e1 - 1 of one tile (in index order) into entry_splat / entry_slot, stably
+    sorted by depth key. 32-bit keys: the placing pass wrote each entry as one uint64 word,
+    depth bits << 32 | slot, into ``packed``; they are sorted by their upper half and the splat
+    is read back through slot_splat. 64-bit keys (float64 depths): the (splat, slot) pairs in
+    raw_splat / raw_slot, by the three-array sort."""
     n = e1 - e0
     if depth_keys.itemsize == 4:
         b = np.uint64(e0)
-        for j in range(np.uint64(n)):  # unsigned indices: no wrap-around selects
-            packed[b + j] = ((np.uint64(depth_keys[np.uint64(raw_splat[b + j])]) << np.uint64(32))
-                             | j)
         res = _radix_sort_packed(packed[e0:e1], tmp[e0:e1])
-        for j in range(np.uint64(n)):
-            src = b + (res[j] & np.uint64(0xFFFFFFFF))
-            entry_splat[b + j] = raw_splat[src]
-            entry_slot[b + j] = raw_slot[src]
+        for j in range(np.uint64(n)):  # unsigned indices: no wrap-around selects
+            slot = res[j] & np.uint64(0xFFFFFFFF)
+            entry_slot[b + j] = slot
+            entry_splat[b + j] = slot_splat[slot]
     else:
         for j in range(e0, e1):
             entry_splat[j] = raw_splat[j]
@@ -530,13 +529,16 @@ def _count_chunk(boxes, visible, i0, i1, n_tiles_x, n_tiles_y, cells, counts):
 
 
 @njit(**_OPTS)
-def _place_chunk(boxes, visible, i0, i1, n_tiles_x, slot0, offsets, raw_splat, raw_slot,
-                 slot_splat, splat_start):  # pragma: no cover - compiled
+def _place_chunk(boxes, visible, depth_keys, i0, i1, n_tiles_x, slot0, offsets, packed,
+                 raw_splat, raw_slot, slot_splat, splat_start):  # pragma: no cover - compiled
     """Writes the entries of splats i0 .. i1 - 1 (tile by tile, row-major) at offsets[t] of
-    their tiles (advancing them), and their slots from slot0 on. (A fixed, branch-free loop of
-    four steps for the 98% of splats touching at most four tiles measured 1.3x slower on one
-    thread, a single loop over the splat's tiles the same: this pass is not bound by its
-    mispredicted trip counts.)"""
+    their tiles (advancing them), and their slots from slot0 on: for 32-bit depth keys one word
+    per entry, depth bits << 32 | slot, into ``packed`` (one scattered store per entry; the
+    (splat, slot) pairs of two arrays were two, to two cache lines), for 64-bit keys the pair
+    into raw_splat / raw_slot. (A fixed, branch-free loop of four steps for the 98% of splats
+    touching at most four tiles measured 1.3x slower on one thread, a single loop over the
+    splat's tiles the same: this pass is not bound by its mispredicted trip counts.)"""
+    narrow = depth_keys.itemsize == 4
     slot = np.uint64(slot0)
     one = np.uint64(1)
     for i in range(np.uint64(i0), np.uint64(i1)):  # unsigned indices: no wrap-around selects
@@ -544,13 +546,17 @@ def _place_chunk(boxes, visible, i0, i1, n_tiles_x, slot0, offsets, raw_splat, r
         tx0, tx1, ty0, ty1, v = _tile_span(boxes, visible, i)
         if not v:
             continue
+        key = np.uint64(depth_keys[i]) << np.uint64(32)
         for ty in range(ty0, ty1 + 1):
             for tx in range(tx0, tx1 + 1):
                 t = np.uint64(ty * n_tiles_x + tx)
                 e = np.uint64(offsets[t])
                 offsets[t] = e + one
-                raw_splat[e] = i
-                raw_slot[e] = slot
+                if narrow:
+                    packed[e] = key | slot
+                else:
+                    raw_splat[e] = i
+                    raw_slot[e] = slot
                 slot_splat[slot] = i
                 slot += one
 
@@ -592,22 +598,23 @@ def bin_tiles(boxes, visible, depth_keys, n_tiles_x, n_tiles_y, n_chunks):  # pr
         chunk_entries[c + 1] += chunk_entries[c]
     splat_start = np.empty(n + 1, np.int64)  # filled by the placing pass: no serial prefix sum
     splat_start[n] = total
-    raw_splat = np.empty(total, np.int32)  # entries in index order inside each tile
-    raw_slot = np.empty(total, np.int32)
+    narrow = depth_keys.itemsize == 4
+    # Entries in index order inside each tile: packed words (32-bit keys) or pairs (64-bit)
+    packed = np.empty(total if narrow else 0, np.uint64)
+    raw_splat = np.empty(0 if narrow else total, np.int32)
+    raw_slot = np.empty(0 if narrow else total, np.int32)
     slot_splat = np.empty(total, np.int32)
     for c in prange(n_chunks):
-        _place_chunk(boxes, visible, min(n, c * chunk), min(n, (c + 1) * chunk), n_tiles_x,
-                     chunk_entries[c], offsets[c], raw_splat, raw_slot, slot_splat,
-                     splat_start)
-    narrow = depth_keys.itemsize == 4
-    packed = np.empty(total if narrow else 0, np.uint64)
+        _place_chunk(boxes, visible, depth_keys, min(n, c * chunk), min(n, (c + 1) * chunk),
+                     n_tiles_x, chunk_entries[c], offsets[c], packed, raw_splat, raw_slot,
+                     slot_splat, splat_start)
     tmp = np.empty(total if narrow else 0, np.uint64)
     entry_key = np.empty(0 if narrow else total, depth_keys.dtype)
     entry_splat = np.empty(total, np.int32)
     entry_slot = np.empty(total, np.int32)
     for t in prange(n_tiles):  # stable sort by depth: ties keep the index order
-        _sort_tile(depth_keys, raw_splat, raw_slot, tile_start[t], tile_start[t + 1], packed, tmp,
-                   entry_key, entry_splat, entry_slot)
+        _sort_tile(depth_keys, raw_splat, raw_slot, slot_splat, tile_start[t], tile_start[t + 1],
+                   packed, tmp, entry_key, entry_splat, entry_slot)
     return tile_start, entry_splat, splat_start, slot_splat, entry_slot
 
 
