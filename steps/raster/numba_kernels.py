@@ -500,8 +500,8 @@ def _tile_span(boxes, visible, i):  # pragma: no cover - compiled
 
 
 @njit(**_OPTS)
-def _count_chunk(boxes, visible, i0, i1, n_tiles_x, n_tiles_y, cells, counts):
-    # pragma: no cover - compiled
+def _count_chunk(boxes, visible, i0, i1, n_tiles_x, n_tiles_y, cells,
+                 counts):  # pragma: no cover - compiled
     """counts[t] = entries of splats i0 .. i1 - 1 in tile t; returns their total. Each splat adds
     +-1 at the four corners of its tile rectangle in a (n_tiles_y + 1) x (n_tiles_x + 1)
     difference grid ``cells`` (four increments, no loop over its tiles: no mispredicted trip
@@ -546,7 +546,7 @@ def _place_chunk(boxes, visible, depth_keys, i0, i1, n_tiles_x, slot0, offsets, 
         tx0, tx1, ty0, ty1, v = _tile_span(boxes, visible, i)
         if not v:
             continue
-        key = np.uint64(depth_keys[i]) << np.uint64(32)
+        key = np.uint64(depth_keys[i]) << np.uint64(32)  # used for 32-bit keys only
         for ty in range(ty0, ty1 + 1):
             for tx in range(tx0, tx1 + 1):
                 t = np.uint64(ty * n_tiles_x + tx)

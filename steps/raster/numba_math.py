@@ -2,11 +2,11 @@
 
 pip's Numba has no vector math library, so ``math.exp`` in a loop is one libm call per element
 and keeps LLVM from vectorising the loop. float32 therefore uses a polynomial with a branch-free
-range reduction (:func:`exp32`), within 2 units in the last place of the exact value (a test
-holds it to that against float64 NumPy); float64, used for checking, calls ``math.exp`` and
-``math.log1p``. The reference computes the same activations with PyTorch's ops: in float32 the
-two may differ in the last bit (one value in ten for exp on [-87, 88]), far
-below the tests' tolerances.
+range reduction (:func:`exp32`), within one unit in the last place of the exact value (0.97
+at most on [-87, 88]; a test holds it below 1 against float64 NumPy); float64, used for
+checking, calls ``math.exp`` and ``math.log1p``. The reference computes the same activations
+with PyTorch's ops: in float32 the two may differ in the last bit (one value in ten for exp on
+[-87, 88]), far below the tests' tolerances.
 
 Conventions at the ends of the range (float32): exp(x) is 0 below -87 (exp(-87) = 1.6e-38, the
 subnormal tail is flushed) and inf above 88 (exp(88) = 1.7e38: radii above that are treated as
@@ -119,7 +119,8 @@ def _sigmoid_impl(logit):  # pragma: no cover - compiled
 
 def log_sigmoid(logit):  # pragma: no cover - replaced by the overload below
     """log(sigmoid(logit)) = min(logit, 0) - log(1 + exp(-|logit|)) in the dtype of ``logit``:
-    the log of the opacity from the logit (absolute error below 3e-7 in float32)."""
+    the log of the opacity from the logit (in float32 within 5e-7 absolutely and 3e-7
+    relatively)."""
     return min(logit, 0.0) - math.log1p(math.exp(-abs(logit)))
 
 
