@@ -131,7 +131,7 @@ def test_border_huge_and_subpixel_splats_match_reference():
 
 def test_faint_splats_match_reference():
     # Below o_faint = alpha_min exp(cutoff^2 / 2) the box shrinks to where alpha >= alpha_min
-    # (from a float32 log with a margin): equal pixel counts mean no box cut off a drawn pixel.
+    # (log o from the logit, with a margin): equal pixel counts mean no box cut off a drawn pixel.
     cam = pinhole_camera(48, 40)
     g = torch.Generator().manual_seed(4)
     n = 400

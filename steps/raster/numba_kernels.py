@@ -200,7 +200,7 @@ PREFETCH_AHEAD = 16  # entries
 _OPTS_IEEE = dict(cache=True, error_model="numpy", nogil=True)  # no fastmath: IEEE rounding
 
 
-_LOG_MARGIN = 1e-5  # added to 2 log(o / alpha_min): more than the rounding of a float32 log
+_LOG_MARGIN = 1e-5  # added to 2 log(o / alpha_min): more than twice log_sigmoid's float32 error
 
 
 @njit(inline="always", **_OPTS_IEEE)
