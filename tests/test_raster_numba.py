@@ -336,8 +336,7 @@ def test_phase_times_cover_every_numba_stage():
         out = rasterize(scene.means, scene.log_radii, scene.logit_opacities, scene.colours, cam,
                         scene.semantic_logits, backend="numba")
         (out.colour.sum() + out.depth.sum() + out.silhouette.sum()).backward()
-    assert set(times) == {"project", "bin", "forward", "stats", "backward", "sums",
-                          "project_backward"}
+    assert set(times) == {"project", "bin", "forward", "stats", "backward", "gradients"}
     assert all(v >= 0 for v in times.values())
     before = dict(times)
     rasterize(scene.means, scene.log_radii, scene.logit_opacities, scene.colours, cam,

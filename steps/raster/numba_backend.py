@@ -47,7 +47,7 @@ _PHASES: list[dict[str, float]] = []  # innermost active phase_times() dict last
 @contextmanager
 def phase_times() -> Iterator[dict[str, float]]:
     """Inside the block, add the wall-clock seconds of every Numba stage of every render (project,
-    bin, forward, stats, backward, sums, project_backward) to the yielded dict: where the time of
+    bin, forward, stats, backward, gradients) to the yielded dict: where the time of
     a render goes (``bench/bench_raster.py --phases``)."""
     times: dict[str, float] = {}
     _PHASES.append(times)
@@ -242,20 +242,16 @@ class _NumbaRaster(torch.autograd.Function):
                           ctx.entry_hits, gc, gd, gs, gsem, slot_grads)
         t0 = _lap("backward", t0)
         means, opacities, probs = ctx.arrays
-        n = means.shape[0]
-        splat_grads = np.empty((n, nk.N_GEOM_GRADS + plan.n_feat), np_dtype)
-        nk.sum_slots(slot_grads, ctx.slot_hits, plan.slot_splat, plan.splat_start, _threads(),
-                     splat_grads)
-        t0 = _lap("sums", t0)
         g_means = np.empty_like(means)
         g_lr = np.empty_like(opacities)
         g_lo = np.empty_like(opacities)
         g_col = np.empty_like(means)
         g_sem = np.empty_like(probs)
-        if n > 0:
-            nk.project_backward(means, plan.radii2d, opacities, probs, ctx.cam, dt(settings.near),
-                                splat_grads, g_means, g_lr, g_lo, g_col, g_sem)
-        _lap("project_backward", t0)
+        if means.shape[0] > 0:
+            nk.splat_gradients(slot_grads, ctx.slot_hits, plan.slot_splat, plan.splat_start,
+                               means, plan.radii2d, opacities, probs, ctx.cam, dt(settings.near),
+                               g_means, g_lr, g_lo, g_col, g_sem)
+        _lap("gradients", t0)
         shape_lr, shape_lo = ctx.shapes
         return (torch.from_numpy(g_means), torch.from_numpy(g_lr).reshape(shape_lr),
                 torch.from_numpy(g_lo).reshape(shape_lo), torch.from_numpy(g_col),

@@ -341,20 +341,20 @@ def project_and_cull(means, log_radii, logits, colours, cam, width, height, near
 def _project_backward_chunk(i0, i1, means, radii2d, opacities, probs, cam, near, grads, g_means,
                             g_log_radii, g_logits, g_colours,
                             g_sem):  # pragma: no cover - compiled
-    """:func:`project_backward` for splats i0 .. i1 - 1: one branch-free loop with unsigned
-    indices, called per chunk as :func:`_project_chunk` is (0.86-0.91 of the time of the
-    prange loop over splats it replaced; LLVM vectorises it only with flat output arrays, which
-    gained nothing more: the loop is bound by memory, not arithmetic), then the softmax backward
-    of the class probabilities."""
+    """The projection's chain rule for splats i0 .. i1 - 1, whose splat gradients are the rows
+    of ``grads`` [i1 - i0, 4 + F] (by position in the chunk): one branch-free loop with
+    unsigned indices (0.86-0.91 of the time of the prange loop over splats it replaced; LLVM
+    vectorises it only with flat output arrays, which gained nothing more: the loop is bound by
+    memory, not arithmetic), then the softmax backward of the class probabilities."""
     one = means.dtype.type(1.0)
     zero = means.dtype.type(0.0)
     a = np.uint64(i0)
     b = np.uint64(i1)
     for i in range(a, b):
-        gu = grads[i, 0]
-        gv = grads[i, 1]
-        gr = grads[i, 2]
-        go = grads[i, 3]
+        gu = grads[i - a, 0]
+        gv = grads[i - a, 1]
+        gr = grads[i - a, 2]
+        go = grads[i - a, 3]
         p0, p1, z, zs, xn, yn = _project_one(means, i, cam, near)
         r2d = radii2d[i]
         g_xn = gu * cam[0]
@@ -362,35 +362,67 @@ def _project_backward_chunk(i0, i1, means, radii2d, opacities, probs, cam, near,
         g_zs = -(g_xn * xn + g_yn * yn + gr * r2d) / zs  # xn = p0 / zs, yn, r2d = f r / zs
         g_p0 = g_xn / zs
         g_p1 = g_yn / zs
-        g_z = grads[i, 4 + 3] + (g_zs if z > near else zero)  # the depth feature, and zs
+        g_z = grads[i - a, 4 + 3] + (g_zs if z > near else zero)  # the depth feature, and zs
         for c in range(3):  # p = E[:3, :3] mu + t
             g_means[i, c] = cam[5 + c] * g_p0 + cam[9 + c] * g_p1 + cam[13 + c] * g_z
         g_log_radii[i] = gr * r2d
         o = opacities[i]
         g_logits[i] = go * o * (one - o)
         for c in range(3):
-            g_colours[i, c] = grads[i, 4 + c]
+            g_colours[i, c] = grads[i - a, 4 + c]
     n_c = probs.shape[1]
     if n_c > 0:
         for i in range(a, b):  # softmax backward: p (g - p . g)
             dot = zero
             for c in range(n_c):
-                dot += probs[i, c] * grads[i, 8 + c]
+                dot += probs[i, c] * grads[i - a, 8 + c]
             for c in range(n_c):
-                g_sem[i, c] = probs[i, c] * (grads[i, 8 + c] - dot)
+                g_sem[i, c] = probs[i, c] * (grads[i - a, 8 + c] - dot)
+
+
+@njit(**_OPTS)
+def _sum_chunk(slot_values, slot_hits, slot_splat, splat_start, i0, i1,
+               out):  # pragma: no cover - compiled
+    """out[i - i0] = the sum of splat i's slots (its entries, tile by tile, in that order) that
+    reached a pixel (slot_hits > 0; the others are never written and may hold anything), 0 for
+    splats without any, for splats i0 .. i1 - 1. One flat pass over the chunk's slots
+    (``slot_splat`` names each slot's splat), not a loop per splat, whose short, irregular trip
+    counts would mispredict once or twice per splat."""
+    n_col = slot_values.shape[1]
+    zero = out.dtype.type(0.0)
+    a = np.uint64(i0)
+    for r in range(i1 - i0):
+        for k in range(n_col):
+            out[r, k] = 0.0
+    for j in range(np.uint64(splat_start[i0]), np.uint64(splat_start[i1])):  # unsigned
+        # indices: no wrap-around selects
+        r = np.uint64(slot_splat[j]) - a
+        hit = slot_hits[j] > 0
+        for k in range(n_col):
+            value = slot_values[j, k]  # loaded first, so that the select below vectorises
+            out[r, k] += value if hit else zero  # a select, not a product: no NaN * 0
 
 
 @njit(parallel=True, **_OPTS_IEEE)
-def project_backward(means, radii2d, opacities, probs, cam, near, grads, g_means, g_log_radii,
-                     g_logits, g_colours, g_sem):  # pragma: no cover - compiled
-    """Chain rule from the splat gradients (d/du, d/dv, d/dr2d, d/dopacity, d/dfeatures [N, 4 + F])
-    to the raw parameters, given the forward's projected radii, opacities and class
-    probabilities; splats that drew nothing have zero gradients throughout."""
+def splat_gradients(slot_grads, slot_hits, slot_splat, splat_start, means, radii2d, opacities,
+                    probs, cam, near, g_means, g_log_radii, g_logits, g_colours,
+                    g_sem):  # pragma: no cover - compiled
+    """Gradients of the raw parameters from the backward's per-entry gradients ``slot_grads``
+    [E, 4 + F] (d/du, d/dv, d/dr2d, d/dopacity, d/dfeatures, splat-major slots), given the
+    forward's projected radii, opacities and class probabilities. Per chunk of splats, one
+    thread sums the chunk's slots (:func:`_sum_chunk`) into a small buffer that stays in cache
+    and takes them through the projection's chain rule (:func:`_project_backward_chunk`): one
+    parallel region, no [N, 4 + F] array of splat gradients written and read back. Splats that
+    drew nothing get zero gradients throughout."""
     n = means.shape[0]
+    n_col = slot_grads.shape[1]
     for c in prange((n + PROJECT_CHUNK - 1) // PROJECT_CHUNK):
-        _project_backward_chunk(c * PROJECT_CHUNK, min(n, (c + 1) * PROJECT_CHUNK), means,
-                                radii2d, opacities, probs, cam, near, grads, g_means,
-                                g_log_radii, g_logits, g_colours, g_sem)
+        i0 = c * PROJECT_CHUNK
+        i1 = min(n, (c + 1) * PROJECT_CHUNK)
+        grads = np.empty((i1 - i0, n_col), slot_grads.dtype)
+        _sum_chunk(slot_grads, slot_hits, slot_splat, splat_start, i0, i1, grads)
+        _project_backward_chunk(i0, i1, means, radii2d, opacities, probs, cam, near, grads,
+                                g_means, g_log_radii, g_logits, g_colours, g_sem)
 
 
 @njit(**_OPTS)
@@ -1132,7 +1164,7 @@ def backward_tiles(tab, feats, tile_start, entry_splat, entry_slot, tile_order, 
                 prefetch_row_write(slot_grads, entry_slot[e - PREFETCH_AHEAD])
                 if keep:
                     prefetch_row(feats, entry_splat[e - PREFETCH_AHEAD])
-            if entry_hits[e] == 0:  # its slot stays unwritten: sum_slots skips it
+            if entry_hits[e] == 0:  # its slot stays unwritten: _sum_chunk skips it
                 continue
             i = np.uint64(entry_splat[e])
             q0, nq = _run(tab, i, oy, row_last, k)
@@ -1158,36 +1190,10 @@ def backward_tiles(tab, feats, tile_start, entry_splat, entry_slot, tile_order, 
 
 
 @njit(parallel=True, **_OPTS)
-def sum_slots(slot_values, slot_hits, slot_splat, splat_start, n_chunks, out):  # pragma: no cover
-    """out[i] = sum of splat i's slots (its entries, tile by tile, in that order) that reached a
-    pixel (slot_hits > 0; the others are never written and may hold anything); 0 for splats
-    without any. One flat pass over the slots per chunk of splats: a loop per splat would
-    mispredict its short, irregular trip count once or twice per splat."""
-    n = splat_start.shape[0] - 1
-    n_col = slot_values.shape[1]
-    n_chunks = max(1, min(n_chunks, n))
-    chunk = (n + n_chunks - 1) // n_chunks
-    zero = out.dtype.type(0.0)
-    for c in prange(n_chunks):
-        i0 = min(n, c * chunk)
-        i1 = min(n, (c + 1) * chunk)
-        for i in range(i0, i1):
-            for k in range(n_col):
-                out[i, k] = 0.0
-        for j in range(np.uint64(splat_start[i0]), np.uint64(splat_start[i1])):  # unsigned
-            # indices: no wrap-around selects
-            i = np.uint64(slot_splat[j])
-            hit = slot_hits[j] > 0
-            for k in range(n_col):
-                value = slot_values[j, k]  # loaded first, so that the select below vectorises
-                out[i, k] += value if hit else zero  # a select, not a product: no NaN * 0
-
-
-@njit(parallel=True, **_OPTS)
 def sum_stats(slot_hits, slot_wsum, slot_splat, splat_start, radii2d, n_chunks, hits, wsum,
               drawn_radii):  # pragma: no cover - compiled
     """Per-splat pixel count and weight sum (tile by tile), and radii2d where the splat drew
-    something (0 elsewhere); flat passes as in :func:`sum_slots`."""
+    something (0 elsewhere); flat passes as in :func:`_sum_chunk`."""
     n = splat_start.shape[0] - 1
     n_chunks = max(1, min(n_chunks, n))
     chunk = (n + n_chunks - 1) // n_chunks
