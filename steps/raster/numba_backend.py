@@ -94,23 +94,26 @@ def build_plan(means: np.ndarray, log_radii: np.ndarray, logits: np.ndarray, col
     depths = np.empty(n, means.dtype)
     radii2d = np.zeros(n, means.dtype)
     opacities = np.empty(n, means.dtype)
+    n_tiles_x = -(-width // nk.TILE_W)
+    n_tiles_y = -(-height // nk.TILE_H)
+    n_chunks = nk.n_project_chunks(n)
+    counts = np.empty((n_chunks, n_tiles_x * n_tiles_y), np.int64)  # entries per chunk and tile
+    chunk_entries = np.empty(n_chunks + 1, np.int64)
     t0 = time.perf_counter()
     if n > 0:
         nk.project_and_cull(means, log_radii, logits, colours, cam, width, height,
                             dt(settings.near), dt(settings.cutoff_sigma), dt(settings.alpha_min),
                             dt(settings.min_radius2d), tab, boxes, visible, depths, radii2d,
-                            opacities)
+                            opacities, n_tiles_x, n_tiles_y, counts, chunk_entries)
     feats = np.empty((n, 0), means.dtype)
     if n_sem > 0:  # full features are needed only for the semantic channels
         feats = np.concatenate([tab[:, nk.T_F0:nk.T_F0 + nk.N_BASE], probs], axis=1)
     t0 = _lap("project", t0)
     threads = _threads()
-    n_tiles_x = -(-width // nk.TILE_W)
-    n_tiles_y = -(-height // nk.TILE_H)
     # Visible depths are > near >= 0: their bit patterns order like the values.
     keys = depths.view(np.uint32 if means.dtype == np.float32 else np.uint64)
     tile_start, entry_splat, splat_start, slot_splat, entry_slot = nk.bin_tiles(
-        boxes, visible, keys, n_tiles_x, n_tiles_y, threads)
+        boxes, visible, keys, n_tiles_x, n_tiles_y, counts, chunk_entries)
     tile_order = nk.interleaved_tiles(n_tiles_x * n_tiles_y, threads)
     _lap("bin", t0)
     return _Plan(tab, feats, tile_start, entry_splat, splat_start, slot_splat, entry_slot,

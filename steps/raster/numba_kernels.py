@@ -275,15 +275,17 @@ def _project_one(means, i, cam, near):  # pragma: no cover - compiled
 
 @njit(**_OPTS_IEEE)
 def _project_chunk(i0, i1, means, log_radii, logits, colours, cam, width, height, near, cutoff,
-                   alpha_min, min_radius, tab, boxes, visible, depths, radii2d,
-                   opacities):  # pragma: no cover - compiled
+                   alpha_min, min_radius, tab, boxes, visible, depths, radii2d, opacities,
+                   n_tiles_x, n_tiles_y, cells, counts):  # pragma: no cover - compiled
     """:func:`project_and_cull` for splats i0 .. i1 - 1, in four loops: the activations, the
     projection and the boxes branch-free and vectorised by LLVM (the exponentials, divisions,
-    roundings and square roots), then the table rows (scalar stores). A function of its own,
-    called per chunk from the parallel loop, with unsigned indices: written as prange loops, or
-    with signed indices (wrap-around selects), the box loop is not vectorised and costs twice as
-    much. The activations have a loop of their own: inside the projection loop they made the
-    chunk 2-3x slower."""
+    roundings and square roots), then the table rows (scalar stores); then the chunk's entries
+    are counted per tile into ``counts`` [T] (:func:`_count_chunk`, with the scratch grid
+    ``cells``) while its boxes are in cache. Returns the chunk's number of entries. A function
+    of its own, called per chunk from the parallel loop, with unsigned indices: written as
+    prange loops, or with signed indices (wrap-around selects), the box loop is not vectorised
+    and costs twice as much. The activations have a loop of their own: inside the projection
+    loop they made the chunk 2-3x slower."""
     focal = means.dtype.type(0.5) * (cam[0] + cam[3])
     log_amin = math.log(alpha_min)
     o_faint = alpha_min * math.exp(0.5 * cutoff * cutoff)
@@ -317,24 +319,35 @@ def _project_chunk(i0, i1, means, log_radii, logits, colours, cam, width, height
         _table_row(i, us[i - a], vs[i - a], radii2d[i], opacities[i], colours[i, 0],
                    colours[i, 1], colours[i, 2], depths[i], visible[i], boxes[i, 2], boxes[i, 3],
                    cutoff, tab)
+    return _count_chunk(boxes, visible, i0, i1, n_tiles_x, n_tiles_y, cells, counts)
 
 
 PROJECT_CHUNK = 4096  # splats per chunk of project_and_cull: its temporaries stay in cache
 
 
+def n_project_chunks(n):
+    """The number of splat chunks of project_and_cull (and of the binning's counts)."""
+    return (n + PROJECT_CHUNK - 1) // PROJECT_CHUNK
+
+
 @njit(parallel=True, **_OPTS_IEEE)
 def project_and_cull(means, log_radii, logits, colours, cam, width, height, near, cutoff,
-                     alpha_min, min_radius, tab, boxes, visible, depths, radii2d,
-                     opacities):  # pragma: no cover - compiled
+                     alpha_min, min_radius, tab, boxes, visible, depths, radii2d, opacities,
+                     n_tiles_x, n_tiles_y, counts,
+                     chunk_entries):  # pragma: no cover - compiled
     """Project Gaussians (r = exp(log r), o = sigmoid(logit), mu2d = K E mu / z, r2d = f r / z)
-    and fill the table, boxes, visibility, depths, radii2d and opacities. The activations are
-    :mod:`steps.raster.numba_math`'s vectorisable ones (in float32 within 2 ulp of PyTorch's;
-    the faint-splat boxes take log(o) from the logit directly)."""
+    and fill the table, boxes, visibility, depths, radii2d and opacities; count each chunk's
+    (tile, splat) entries for :func:`bin_tiles`: counts [n_project_chunks(N), T] per chunk and
+    tile, chunk_entries [n_project_chunks(N) + 1] the chunk totals from index 1 on. The
+    activations are :mod:`steps.raster.numba_math`'s vectorisable ones (in float32 within 2 ulp
+    of PyTorch's; the faint-splat boxes take log(o) from the logit directly)."""
     n = means.shape[0]
     for c in prange((n + PROJECT_CHUNK - 1) // PROJECT_CHUNK):
-        _project_chunk(c * PROJECT_CHUNK, min(n, (c + 1) * PROJECT_CHUNK), means, log_radii,
-                       logits, colours, cam, width, height, near, cutoff, alpha_min, min_radius,
-                       tab, boxes, visible, depths, radii2d, opacities)
+        cells = np.empty((n_tiles_y + 1) * (n_tiles_x + 1), np.int64)
+        chunk_entries[c + 1] = _project_chunk(
+            c * PROJECT_CHUNK, min(n, (c + 1) * PROJECT_CHUNK), means, log_radii, logits,
+            colours, cam, width, height, near, cutoff, alpha_min, min_radius, tab, boxes,
+            visible, depths, radii2d, opacities, n_tiles_x, n_tiles_y, cells, counts[c])
 
 
 @njit(**_OPTS_IEEE)
@@ -594,29 +607,24 @@ def _place_chunk(boxes, visible, depth_keys, i0, i1, n_tiles_x, slot0, offsets, 
 
 
 @njit(parallel=True, **_OPTS)
-def bin_tiles(boxes, visible, depth_keys, n_tiles_x, n_tiles_y, n_chunks):  # pragma: no cover
+def bin_tiles(boxes, visible, depth_keys, n_tiles_x, n_tiles_y, counts,
+              chunk_entries):  # pragma: no cover - compiled
     """Entries grouped by tile and sorted front to back inside a tile by (depth, index).
 
     ``depth_keys`` are unsigned keys that order like the depths (the bit patterns of positive
-    float depths). Returns tile_start [T + 1], entry_splat [E] (input index of each entry's splat),
-    splat_start [N + 1], slot_splat [E] (the splat of each slot) and entry_slot [E]: where each
-    entry's per-entry outputs go in splat-major order (splat i owns slots splat_start[i] ..
-    splat_start[i + 1] - 1, tile by tile), so that the per-splat sums read contiguous memory.
-    Splats are counted (:func:`_count_chunk`) and placed (:func:`_place_chunk`) by ``n_chunks``
-    contiguous chunks in parallel, then each tile is sorted; the result does not depend on
-    ``n_chunks``. splat_start is written by the placing pass from each chunk's entry count, not
-    by a serial prefix sum over the splats."""
+    float depths); counts [C, T] and chunk_entries [C + 1] are :func:`project_and_cull`'s
+    per-chunk entry counts (C chunks of PROJECT_CHUNK splats). Returns tile_start [T + 1],
+    entry_splat [E] (input index of each entry's splat), splat_start [N + 1], slot_splat [E]
+    (the splat of each slot) and entry_slot [E]: where each entry's per-entry outputs go in
+    splat-major order (splat i owns slots splat_start[i] .. splat_start[i + 1] - 1, tile by
+    tile), so that the per-splat sums read contiguous memory. The chunks are placed
+    (:func:`_place_chunk`) in parallel, then each tile is sorted. splat_start is written by the
+    placing pass from each chunk's entry count, not by a serial prefix sum over the splats."""
     n = boxes.shape[0]
     n_tiles = n_tiles_x * n_tiles_y
-    n_chunks = max(1, min(n_chunks, n))
-    chunk = (n + n_chunks - 1) // n_chunks
-    counts = np.zeros((n_chunks, n_tiles), np.int64)
-    chunk_entries = np.zeros(n_chunks + 1, np.int64)
-    for c in prange(n_chunks):
-        cells = np.empty((n_tiles_y + 1) * (n_tiles_x + 1), np.int64)
-        chunk_entries[c + 1] = _count_chunk(boxes, visible, min(n, c * chunk),
-                                            min(n, (c + 1) * chunk), n_tiles_x, n_tiles_y, cells,
-                                            counts[c])
+    n_chunks = counts.shape[0]
+    chunk = PROJECT_CHUNK
+    chunk_entries[0] = 0
     tile_start = np.zeros(n_tiles + 1, np.int64)
     offsets = np.empty((n_chunks, n_tiles), np.int64)  # where chunk c starts writing in tile t
     total = 0
