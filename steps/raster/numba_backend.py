@@ -191,26 +191,24 @@ class _NumbaRaster(torch.autograd.Function):
         out_last = np.empty((height, width), np.int32)
         n_entries = plan.entry_splat.shape[0]
         entry_hits = np.zeros(n_entries, np.int32)
-        slot_hits = np.zeros(n_entries, np.int32)
-        slot_wsum = np.zeros(n_entries, np_dtype)
+        slot_stats = np.zeros((n_entries, 2), np_dtype)  # pixels reached, summed weight
         t0 = time.perf_counter()
         nk.forward_tiles(plan.tab, plan.feats, plan.tile_start, plan.entry_splat, plan.entry_slot,
                          plan.tile_order, width, height, plan.n_tiles_x, dt(settings.alpha_max),
                          dt(settings.alpha_min), dt(settings.transmittance_min), out_colour,
-                         out_depth, out_sem, out_trans, out_last, entry_hits, slot_hits,
-                         slot_wsum)
+                         out_depth, out_sem, out_trans, out_last, entry_hits, slot_stats)
         t0 = _lap("forward", t0)
         hits = np.empty(n, np.int32)
         wsum = np.empty(n, np_dtype)
         drawn_radii = np.empty(n, np_dtype)
-        nk.sum_stats(slot_hits, slot_wsum, plan.slot_splat, plan.splat_start, plan.radii2d,
+        nk.sum_stats(slot_stats, plan.slot_splat, plan.splat_start, plan.radii2d,
                      _threads(), hits, wsum, drawn_radii)
         _lap("stats", t0)
         ctx.plan = plan
         ctx.arrays = (means_np, plan.opacities, probs)
         ctx.cam = cam
         ctx.entry_hits = entry_hits
-        ctx.slot_hits = slot_hits
+        ctx.slot_stats = slot_stats
         ctx.out = (out_trans, out_last)
         ctx.settings = settings
         ctx.size = (width, height)
@@ -251,7 +249,7 @@ class _NumbaRaster(torch.autograd.Function):
         g_col = np.empty_like(means)
         g_sem = np.empty_like(probs)
         if means.shape[0] > 0:
-            nk.splat_gradients(slot_grads, ctx.slot_hits, plan.slot_splat, plan.splat_start,
+            nk.splat_gradients(slot_grads, ctx.slot_stats, plan.slot_splat, plan.splat_start,
                                means, plan.radii2d, opacities, probs, ctx.cam, dt(settings.near),
                                g_means, g_lr, g_lo, g_col, g_sem)
         _lap("gradients", t0)

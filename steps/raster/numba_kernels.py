@@ -74,6 +74,9 @@ SLOT = TILE_PIXELS + 16  # stride of the per-pixel slots of a tile state: 1088 b
 # centre u, v; s = 1 / (2 r^2); cut2 = (cutoff r)^2; opacity; r; colour and depth; box rows y0, y1.
 T_U, T_V, T_S, T_CUT2, T_O, T_R, T_F0, T_Y0, T_Y1 = 0, 1, 2, 3, 4, 5, 6, 10, 11
 N_TAB = 16
+S_HITS, S_WSUM = 0, 1  # columns of the forward's per-slot statistics [E, 2] (render dtype):
+# pixels reached (exact: at most TILE_PIXELS) and summed weight, in one row so that an entry
+# writes one cache line
 N_GEOM_GRADS = 4  # d/du, d/dv, d/dr2d, d/dopacity; feature gradients follow
 N_BASE = 4  # feature channels fused into the splat loops (colour, depth); always present
 
@@ -394,10 +397,11 @@ def _project_backward_chunk(i0, i1, means, radii2d, opacities, probs, cam, near,
 
 
 @njit(**_OPTS)
-def _sum_chunk(slot_values, slot_hits, slot_splat, splat_start, i0, i1,
+def _sum_chunk(slot_values, slot_stats, slot_splat, splat_start, i0, i1,
                out):  # pragma: no cover - compiled
     """out[i - i0] = the sum of splat i's slots (its entries, tile by tile, in that order) that
-    reached a pixel (slot_hits > 0; the others are never written and may hold anything), 0 for
+    reached a pixel (slot_stats[j, S_HITS] > 0; the others are never written and may hold
+    anything), 0 for
     splats without any, for splats i0 .. i1 - 1. One flat pass over the chunk's slots
     (``slot_splat`` names each slot's splat), not a loop per splat, whose short, irregular trip
     counts would mispredict once or twice per splat."""
@@ -410,14 +414,14 @@ def _sum_chunk(slot_values, slot_hits, slot_splat, splat_start, i0, i1,
     for j in range(np.uint64(splat_start[i0]), np.uint64(splat_start[i1])):  # unsigned
         # indices: no wrap-around selects
         r = np.uint64(slot_splat[j]) - a
-        hit = slot_hits[j] > 0
+        hit = slot_stats[j, S_HITS] > 0.0
         for k in range(n_col):
             value = slot_values[j, k]  # loaded first, so that the select below vectorises
             out[r, k] += value if hit else zero  # a select, not a product: no NaN * 0
 
 
 @njit(parallel=True, **_OPTS_IEEE)
-def splat_gradients(slot_grads, slot_hits, slot_splat, splat_start, means, radii2d, opacities,
+def splat_gradients(slot_grads, slot_stats, slot_splat, splat_start, means, radii2d, opacities,
                     probs, cam, near, g_means, g_log_radii, g_logits, g_colours,
                     g_sem):  # pragma: no cover - compiled
     """Gradients of the raw parameters from the backward's per-entry gradients ``slot_grads``
@@ -433,7 +437,7 @@ def splat_gradients(slot_grads, slot_hits, slot_splat, splat_start, means, radii
         i0 = c * PROJECT_CHUNK
         i1 = min(n, (c + 1) * PROJECT_CHUNK)
         grads = np.empty((i1 - i0, n_col), slot_grads.dtype)
-        _sum_chunk(slot_grads, slot_hits, slot_splat, splat_start, i0, i1, grads)
+        _sum_chunk(slot_grads, slot_stats, slot_splat, splat_start, i0, i1, grads)
         _project_backward_chunk(i0, i1, means, radii2d, opacities, probs, cam, near, grads,
                                 g_means, g_log_radii, g_logits, g_colours, g_sem)
 
@@ -1044,12 +1048,13 @@ LIVE_CHECK = 32  # entries between two updates of a tile's live rows (a power of
 @njit(parallel=True, fastmath=_REASSOC, **_OPTS)
 def forward_tiles(tab, feats, tile_start, entry_splat, entry_slot, tile_order, width, height,
                   n_tiles_x, alpha_max, alpha_min, t_min, out_colour, out_depth, out_sem,
-                  out_trans, out_last, entry_hits, slot_hits,
-                  slot_wsum):  # pragma: no cover - compiled
+                  out_trans, out_last, entry_hits,
+                  slot_stats):  # pragma: no cover - compiled
     """Composite every tile front to back; fills the images (colour [H, W, 3], depth [H, W],
     semantics [H, W, C], transmittance and last contributor [H, W]: separate contiguous arrays,
     so that the caller's losses read them without strides) and the per-entry statistics
-    (pixels reached, by entry and by slot; summed weight, by slot: unwritten ones stay 0).
+    (pixels reached by entry, ``entry_hits``; pixels reached and summed weight by slot, the
+    columns S_HITS and S_WSUM of ``slot_stats`` [E, 2]: unwritten rows stay 0).
     ``feats`` (sorted) is read only for semantic channels beyond the table's colour and depth."""
     n_sem = out_sem.shape[2]
     n_tiles = tile_start.shape[0] - 1
@@ -1076,7 +1081,7 @@ def forward_tiles(tab, feats, tile_start, entry_splat, entry_slot, tile_order, w
             if e0 + k + PREFETCH_AHEAD < e1:
                 ahead = e0 + k + PREFETCH_AHEAD
                 prefetch_row(tab, entry_splat[ahead])
-                prefetch_row_write(slot_wsum, entry_slot[ahead])
+                prefetch_row_write(slot_stats, entry_slot[ahead])
                 if n_sem > 0:
                     prefetch_row(feats, entry_splat[ahead])
             e = np.uint64(e0 + k)  # unsigned indices: no wrap-around code for negative ones
@@ -1100,8 +1105,8 @@ def forward_tiles(tab, feats, tile_start, entry_splat, entry_slot, tile_order, w
                                             tab[i, T_F0 + 2], tab[i, T_F0 + 3], False)
             entry_hits[e] = np.int32(hits)
             slot = np.uint64(entry_slot[e])
-            slot_hits[slot] = np.int32(hits)
-            slot_wsum[slot] = wsum
+            slot_stats[slot, S_HITS] = hits  # exact: at most TILE_PIXELS
+            slot_stats[slot, S_WSUM] = wsum
             if (k & (LIVE_CHECK - 1)) == LIVE_CHECK - 1:
                 r_lo, r_hi = _live_range(st)
                 if r_lo > r_hi:  # the tile is done
@@ -1198,7 +1203,7 @@ def backward_tiles(tab, feats, tile_start, entry_splat, entry_slot, tile_order, 
 
 
 @njit(parallel=True, **_OPTS)
-def sum_stats(slot_hits, slot_wsum, slot_splat, splat_start, radii2d, n_chunks, hits, wsum,
+def sum_stats(slot_stats, slot_splat, splat_start, radii2d, n_chunks, hits, wsum,
               drawn_radii):  # pragma: no cover - compiled
     """Per-splat pixel count and weight sum (tile by tile), and radii2d where the splat drew
     something (0 elsewhere); flat passes as in :func:`_sum_chunk`."""
@@ -1213,7 +1218,7 @@ def sum_stats(slot_hits, slot_wsum, slot_splat, splat_start, radii2d, n_chunks, 
             wsum[i] = 0.0
         for j in range(np.uint64(splat_start[i0]), np.uint64(splat_start[i1])):  # unsigned
             i = np.uint64(slot_splat[j])
-            hits[i] += slot_hits[j]
-            wsum[i] += slot_wsum[j]
+            hits[i] += np.int32(slot_stats[j, S_HITS])
+            wsum[i] += slot_stats[j, S_WSUM]
         for i in range(i0, i1):
             drawn_radii[i] = radii2d[i] if hits[i] > 0 else 0.0
