@@ -10,6 +10,7 @@ import torch
 from steps.raster import Camera, RasterSettings, label_image, rasterize, scalar_label_image
 from steps.raster import numba_kernels as nk
 from steps.raster.scenes import GaussianScene, pinhole_camera, random_scene, room_scene
+from steps.raster.numba_backend import camera_vector
 from tests.conftest import gradcheck_rasterizer
 
 
@@ -232,7 +233,9 @@ def test_float32_gradients_match_finite_differences_of_float64():
 
 
 def test_deterministic_and_independent_of_thread_count():
-    scene = random_scene(2000, n_classes=2, seed=7, width=64)
+    # More splats than one projection chunk (PROJECT_CHUNK), so that several chunks are counted
+    # and placed by different threads.
+    scene = random_scene(2 * nk.PROJECT_CHUNK + 700, n_classes=2, seed=7, width=64)
     cam = pinhole_camera(64, 48)
     before = numba.get_num_threads()
     try:
@@ -280,6 +283,76 @@ def test_semantics_and_label_helpers():
     assert labels[6, 4] == 0 and labels[6, 12] == 2 and labels[0, 0] == -1
     scalar = scalar_label_image(out.semantics)
     torch.testing.assert_close(scalar[6, 12], 2.0 * out.silhouette[6, 12], rtol=1e-4, atol=1e-5)
+
+
+def test_large_room_scene_matches_reference():
+    # Several projection chunks: the per-chunk entry counts and offsets of the binning.
+    n = 2 * nk.PROJECT_CHUNK + 1500
+    compare_backends(room_scene(n, seed=3, ref_width=96), pinhole_camera(96, 72))
+
+
+def _bin_twin(boxes, visible, depths, n_tiles_x, n_tiles_y):
+    """Slow twin of nk.bin_tiles: every visible splat in every tile its pixel box touches, each
+    tile sorted by (depth, index); slots splat-major, a splat's tiles in row-major order."""
+    tiles = [[] for _ in range(n_tiles_x * n_tiles_y)]
+    splat_tiles = [[] for _ in range(len(boxes))]
+    for i in np.flatnonzero(visible):
+        x0, x1, y0, y1 = (int(b) for b in boxes[i])
+        for ty in range(y0 // nk.TILE_H, y1 // nk.TILE_H + 1):
+            for tx in range(x0 // nk.TILE_W, x1 // nk.TILE_W + 1):
+                tiles[ty * n_tiles_x + tx].append(i)
+                splat_tiles[i].append(ty * n_tiles_x + tx)
+    tile_start = np.cumsum([0] + [len(t) for t in tiles])
+    splat_start = np.cumsum([0] + [len(t) for t in splat_tiles])
+    slot_of = {(i, t): splat_start[i] + k for i in range(len(boxes))
+               for k, t in enumerate(splat_tiles[i])}
+    entry_splat = [i for tile in tiles for i in sorted(tile, key=lambda i: (depths[i], i))]
+    tile_of_entry = np.repeat(np.arange(len(tiles)), np.diff(tile_start))
+    entry_slot = [slot_of[(i, t)] for i, t in zip(entry_splat, tile_of_entry)]
+    slot_splat = np.repeat(np.arange(len(boxes)), np.diff(splat_start))
+    return tile_start, np.array(entry_splat), splat_start, slot_splat, np.array(entry_slot)
+
+
+@pytest.mark.parametrize("threads", [1, 2])
+def test_binning_equals_a_slow_twin(threads):
+    # Several projection chunks (their per-chunk counts and offsets), equal depths (ties by
+    # index), splats outside the image and behind the camera.
+    n, width, height = 3 * nk.PROJECT_CHUNK + 123, 80, 64
+    scene = room_scene(n, seed=2, ref_width=width)
+    means = scene.means.detach().clone()
+    means[::97, 2] = means[5, 2]  # equal depths where the camera looks along z
+    means[::89] *= -1.0
+    cam = pinhole_camera(width, height)
+    n_tiles_x, n_tiles_y = -(-width // nk.TILE_W), -(-height // nk.TILE_H)
+    n_chunks = nk.n_project_chunks(n)
+    tab = np.empty((n, nk.N_TAB), np.float32)
+    boxes = np.empty((n, 4), np.int32)
+    visible = np.zeros(n, np.bool_)
+    depths = np.empty(n, np.float32)
+    radii2d = np.zeros(n, np.float32)
+    opacities = np.empty(n, np.float32)
+    counts = np.empty((n_chunks, n_tiles_x * n_tiles_y), np.int64)
+    chunk_entries = np.empty(n_chunks + 1, np.int64)
+    st = RasterSettings()
+    f = np.float32
+    before = numba.get_num_threads()
+    try:
+        numba.set_num_threads(min(threads, numba.config.NUMBA_NUM_THREADS))
+        nk.project_and_cull(means.numpy(), scene.log_radii.detach().numpy().ravel(),
+                            scene.logit_opacities.detach().numpy().ravel(),
+                            scene.colours.detach().numpy(), camera_vector(cam, torch.float32),
+                            width, height, f(st.near), f(st.cutoff_sigma), f(st.alpha_min),
+                            f(st.min_radius2d), tab, boxes, visible, depths, radii2d, opacities,
+                            n_tiles_x, n_tiles_y, counts, chunk_entries)
+        got = nk.bin_tiles(boxes, visible, depths.view(np.uint32), n_tiles_x, n_tiles_y, counts,
+                           chunk_entries)
+    finally:
+        numba.set_num_threads(before)
+    assert 0.5 * n < visible.sum() < n and len(np.unique(depths[visible])) < visible.sum()
+    want = _bin_twin(boxes, visible, depths, n_tiles_x, n_tiles_y)
+    names = ("tile_start", "entry_splat", "splat_start", "slot_splat", "entry_slot")
+    for name, a, b in zip(names, got, want):
+        assert np.array_equal(a, b), name
 
 
 def test_memory_is_linear_in_entries_and_pixels():
