@@ -340,9 +340,10 @@ def test_binning_equals_a_slow_twin(threads):
         numba.set_num_threads(min(threads, numba.config.NUMBA_NUM_THREADS))
         nk.project_and_cull(means.numpy(), scene.log_radii.detach().numpy().ravel(),
                             scene.logit_opacities.detach().numpy().ravel(),
-                            scene.colours.detach().numpy(), camera_vector(cam, torch.float32),
-                            width, height, f(st.near), f(st.cutoff_sigma), f(st.alpha_min),
-                            f(st.min_radius2d), tab, boxes, visible, depths, radii2d, opacities,
+                            scene.colours.detach().numpy(), np.zeros((n, 0), np.float32),
+                            camera_vector(cam, torch.float32), width, height, f(st.near),
+                            f(st.cutoff_sigma), f(st.alpha_min), f(st.min_radius2d), tab, boxes,
+                            visible, depths, radii2d, opacities, np.zeros((n, 0), np.float32),
                             n_tiles_x, n_tiles_y, counts, chunk_entries)
         got = nk.bin_tiles(boxes, visible, depths.view(np.uint32), n_tiles_x, n_tiles_y, counts,
                            chunk_entries)

@@ -1,4 +1,4 @@
-"""The Numba projection's activations (steps.raster.numba_math) against float64 NumPy."""
+"""The Numba projection's activations (steps.raster.numba_math) against float64 NumPy and PyTorch."""
 
 import math
 
@@ -6,7 +6,8 @@ import numpy as np
 import pytest
 from numba import njit
 
-from steps.raster.numba_math import EXP32_MAX, EXP32_MIN, act_exp, log_sigmoid, sigmoid
+from steps.raster.numba_math import (EXP32_MAX, EXP32_MIN, act_exp, log_sigmoid, sigmoid,
+                                     softmax_rows)
 
 
 @njit
@@ -63,3 +64,32 @@ def test_float64_uses_the_exact_functions():
     np.testing.assert_array_equal(s, [1.0 / (1.0 + math.exp(-v)) for v in x])
     np.testing.assert_allclose(ls, np.minimum(x, 0) - np.log1p(np.exp(-np.abs(x))), rtol=1e-15,
                                atol=1e-15)
+
+
+@pytest.mark.parametrize("n_classes", [1, 2, 7, 16])
+def test_softmax_rows_against_float64(n_classes):
+    rng = np.random.default_rng(n_classes)
+    logits = (rng.standard_normal((5000, n_classes)) * 6.0).astype(np.float32)
+    logits[7] = 100.0  # exp(100) overflows float32: only exp(l - max) keeps the row finite
+    logits[8, 0] = -90.0  # an exponential below exp32's range
+    exact = np.exp(logits.astype(np.float64) - logits.max(1, keepdims=True))
+    exact /= exact.sum(1, keepdims=True)
+    probs = np.full_like(logits, -1.0)
+    softmax_rows(logits, 3, 4003, probs)  # a row range, as one projection chunk
+    assert np.all(probs[:3] == -1.0) and np.all(probs[4003:] == -1.0)
+    got = probs[3:4003].astype(np.float64)
+    assert np.abs(got - exact[3:4003]).max() < 4e-7
+    np.testing.assert_allclose(got.sum(1), 1.0, atol=1e-6)
+    probs64 = np.empty(logits.shape)
+    softmax_rows(logits.astype(np.float64), 0, 5000, probs64)
+    torch = pytest.importorskip("torch")
+    expected = torch.softmax(torch.from_numpy(logits.astype(np.float64)), 1).numpy()
+    np.testing.assert_allclose(probs64, expected, rtol=1e-14, atol=1e-300)
+
+
+def test_softmax_rows_nan():
+    logits = np.float32([[0.0, np.nan, 1.0], [1.0, 2.0, 3.0], [np.nan, 0.0, 0.0]])
+    probs = np.empty_like(logits)
+    softmax_rows(logits, 0, 3, probs)
+    assert np.all(np.isnan(probs[0])) and np.all(np.isnan(probs[2]))
+    assert np.all(np.isfinite(probs[1]))

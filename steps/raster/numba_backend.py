@@ -1,9 +1,8 @@
 """Autograd glue between PyTorch and the Numba kernels (CPU, float32 or float64).
 
-The whole render is one autograd function: the activations exp and sigmoid, projection, culling,
-sorting, binning and compositing run in Numba, and so does the backward, down to the raw
-parameters (means, log radii, logit opacities, colours, semantic logits); only the class softmax
-is PyTorch's. The camera is not differentiated on this backend.
+The whole render is one autograd function: the activations (exp, sigmoid, the class softmax),
+projection, culling, sorting, binning and compositing run in Numba, and so does the backward,
+down to the raw parameters (means, log radii, logit opacities, colours, semantic logits). The camera is not differentiated on this backend.
 """
 
 from __future__ import annotations
@@ -28,7 +27,7 @@ class _Plan:
     """Everything the backward needs from the forward (all NumPy, O(splats + entries + pixels))."""
 
     tab: np.ndarray  # [N, N_TAB] per-splat table (rows of culled splats are never read)
-    feats: np.ndarray  # [N, F] features (empty unless there are semantic channels)
+    probs: np.ndarray  # [N, C] class probabilities softmax(semantic logits), C >= 0
     tile_start: np.ndarray  # [T + 1]
     entry_splat: np.ndarray  # [E] int32, sorted front to back inside each tile
     splat_start: np.ndarray  # [N + 1]
@@ -81,12 +80,12 @@ def camera_vector(camera: Camera, dtype: torch.dtype) -> np.ndarray:
 
 
 def build_plan(means: np.ndarray, log_radii: np.ndarray, logits: np.ndarray, colours: np.ndarray,
-               probs: np.ndarray, cam: np.ndarray, width: int, height: int,
+               semantic_logits: np.ndarray, cam: np.ndarray, width: int, height: int,
                settings: RasterSettings) -> _Plan:
     """Project, cull and bin into depth-sorted tile lists (arrays of one dtype: means [N, 3],
-    log radii [N], opacity logits [N], colours [N, 3], class probabilities [N, C], C >= 0)."""
+    log radii [N], opacity logits [N], colours [N, 3], semantic logits [N, C], C >= 0)."""
     n = means.shape[0]
-    n_sem = probs.shape[1]
+    n_sem = semantic_logits.shape[1]
     dt = means.dtype.type
     tab = np.empty((n, nk.N_TAB), means.dtype)
     boxes = np.empty((n, 4), np.int32)
@@ -94,6 +93,7 @@ def build_plan(means: np.ndarray, log_radii: np.ndarray, logits: np.ndarray, col
     depths = np.empty(n, means.dtype)
     radii2d = np.zeros(n, means.dtype)
     opacities = np.empty(n, means.dtype)
+    probs = np.empty((n, n_sem), means.dtype)
     n_tiles_x = -(-width // nk.TILE_W)
     n_tiles_y = -(-height // nk.TILE_H)
     n_chunks = nk.n_project_chunks(n)
@@ -101,13 +101,11 @@ def build_plan(means: np.ndarray, log_radii: np.ndarray, logits: np.ndarray, col
     chunk_entries = np.empty(n_chunks + 1, np.int64)
     t0 = time.perf_counter()
     if n > 0:
-        nk.project_and_cull(means, log_radii, logits, colours, cam, width, height,
-                            dt(settings.near), dt(settings.cutoff_sigma), dt(settings.alpha_min),
-                            dt(settings.min_radius2d), tab, boxes, visible, depths, radii2d,
-                            opacities, n_tiles_x, n_tiles_y, counts, chunk_entries)
-    feats = np.empty((n, 0), means.dtype)
-    if n_sem > 0:  # full features are needed only for the semantic channels
-        feats = np.concatenate([tab[:, nk.T_F0:nk.T_F0 + nk.N_BASE], probs], axis=1)
+        nk.project_and_cull(means, log_radii, logits, colours, semantic_logits, cam, width,
+                            height, dt(settings.near), dt(settings.cutoff_sigma),
+                            dt(settings.alpha_min), dt(settings.min_radius2d), tab, boxes,
+                            visible, depths, radii2d, opacities, probs, n_tiles_x, n_tiles_y,
+                            counts, chunk_entries)
     t0 = _lap("project", t0)
     threads = _threads()
     # Visible depths are > near >= 0: their bit patterns order like the values.
@@ -116,17 +114,8 @@ def build_plan(means: np.ndarray, log_radii: np.ndarray, logits: np.ndarray, col
         boxes, visible, keys, n_tiles_x, n_tiles_y, counts, chunk_entries)
     tile_order = nk.interleaved_tiles(n_tiles_x * n_tiles_y, threads)
     _lap("bin", t0)
-    return _Plan(tab, feats, tile_start, entry_splat, splat_start, slot_splat, entry_slot,
+    return _Plan(tab, probs, tile_start, entry_splat, splat_start, slot_splat, entry_slot,
                  tile_order, n_tiles_x, nk.N_BASE + n_sem, radii2d, opacities)
-
-
-def class_probabilities(semantic_logits: Tensor, dtype: torch.dtype) -> np.ndarray:
-    """softmax(semantic logits) [N, C] as a NumPy array, by the reference's own op (a vectorised
-    exp over N x C values, and C is 0 without semantics)."""
-    with torch.no_grad():
-        sem = semantic_logits.detach().to(dtype)
-        probs = torch.softmax(sem, dim=-1) if sem.shape[1] > 0 else sem
-    return probs.contiguous().numpy()
 
 
 def _vector(t: Tensor, dtype: torch.dtype) -> np.ndarray:
@@ -175,10 +164,10 @@ class _NumbaRaster(torch.autograd.Function):
         ctx.set_materialize_grads(False)  # unused outputs get no zero-filled gradients
         dtype = means.dtype
         n = means.shape[0]
-        probs = class_probabilities(semantic_logits, dtype)
         means_np = _numpy(means, dtype)
         plan = build_plan(means_np, _vector(log_radii, dtype), _vector(logit_opacities, dtype),
-                          _numpy(colours, dtype), probs, cam, width, height, settings)
+                          _numpy(colours, dtype), _numpy(semantic_logits, dtype), cam, width,
+                          height, settings)
         np_dtype = plan.tab.dtype
         dt = np_dtype.type
         n_sem = plan.n_feat - nk.N_BASE
@@ -193,7 +182,7 @@ class _NumbaRaster(torch.autograd.Function):
         entry_hits = np.zeros(n_entries, np.int32)
         slot_stats = np.zeros((n_entries, 2), np_dtype)  # pixels reached, summed weight
         t0 = time.perf_counter()
-        nk.forward_tiles(plan.tab, plan.feats, plan.tile_start, plan.entry_splat, plan.entry_slot,
+        nk.forward_tiles(plan.tab, plan.probs, plan.tile_start, plan.entry_splat, plan.entry_slot,
                          plan.tile_order, width, height, plan.n_tiles_x, dt(settings.alpha_max),
                          dt(settings.alpha_min), dt(settings.transmittance_min), out_colour,
                          out_depth, out_sem, out_trans, out_last, entry_hits, slot_stats)
@@ -205,7 +194,7 @@ class _NumbaRaster(torch.autograd.Function):
                      _threads(), hits, wsum, drawn_radii)
         _lap("stats", t0)
         ctx.plan = plan
-        ctx.arrays = (means_np, plan.opacities, probs)
+        ctx.arrays = (means_np, plan.opacities, plan.probs)
         ctx.cam = cam
         ctx.entry_hits = entry_hits
         ctx.slot_stats = slot_stats
@@ -237,7 +226,7 @@ class _NumbaRaster(torch.autograd.Function):
         # Only the slots of entries that reached a pixel are written (and summed).
         slot_grads = np.empty((n_entries, nk.N_GEOM_GRADS + plan.n_feat), np_dtype)
         t0 = time.perf_counter()
-        nk.backward_tiles(plan.tab, plan.feats, plan.tile_start, plan.entry_splat,
+        nk.backward_tiles(plan.tab, plan.probs, plan.tile_start, plan.entry_splat,
                           plan.entry_slot, plan.tile_order, width, height, plan.n_tiles_x,
                           dt(settings.alpha_max), dt(settings.alpha_min), out_trans, out_last,
                           ctx.entry_hits, gc, gd, gs, gsem, slot_grads)

@@ -53,7 +53,7 @@ from numba import njit, prange, types
 from numba.core import cgutils
 from numba.extending import intrinsic, overload
 
-from .numba_math import act_exp, log_sigmoid, sigmoid
+from .numba_math import act_exp, log_sigmoid, sigmoid, softmax_rows
 from .simd import (LANES, Vec, host_has_avx512, vcount, vfill, vfold, vget, vload, vload16,
                    vmin, vselect, vset, vstore, vstore16, vsum, vsum8)
 
@@ -277,10 +277,12 @@ def _project_one(means, i, cam, near):  # pragma: no cover - compiled
 
 
 @njit(**_OPTS_IEEE)
-def _project_chunk(i0, i1, means, log_radii, logits, colours, cam, width, height, near, cutoff,
-                   alpha_min, min_radius, tab, boxes, visible, depths, radii2d, opacities,
-                   n_tiles_x, n_tiles_y, cells, counts):  # pragma: no cover - compiled
-    """:func:`project_and_cull` for splats i0 .. i1 - 1, in four loops: the activations, the
+def _project_chunk(i0, i1, means, log_radii, logits, colours, sem_logits, cam, width, height,
+                   near, cutoff, alpha_min, min_radius, tab, boxes, visible, depths, radii2d,
+                   opacities, probs, n_tiles_x, n_tiles_y, cells,
+                   counts):  # pragma: no cover - compiled
+    """:func:`project_and_cull` for splats i0 .. i1 - 1, in four loops: the activations (and
+    the class softmax, :func:`steps.raster.numba_math.softmax_rows`), the
     projection and the boxes branch-free and vectorised by LLVM (the exponentials, divisions,
     roundings and square roots), then the table rows (scalar stores); then the chunk's entries
     are counted per tile into ``counts`` [T] (:func:`_count_chunk`, with the scratch grid
@@ -302,6 +304,8 @@ def _project_chunk(i0, i1, means, log_radii, logits, colours, cam, width, height
         radii2d[i] = act_exp(log_radii[i])  # the radius, until the next loop divides it by z
         opacities[i] = sigmoid(logits[i])
         log_os[i - a] = log_sigmoid(logits[i])
+    if sem_logits.shape[1] > 0:  # a guard in the callee made its loops 15% slower
+        softmax_rows(sem_logits, i0, i1, probs)
     for i in range(a, b):
         p0, p1, z, zs, xn, yn = _project_one(means, i, cam, near)
         us[i - a] = cam[0] * xn + cam[1] * yn + cam[2]
@@ -334,12 +338,13 @@ def n_project_chunks(n):
 
 
 @njit(parallel=True, **_OPTS_IEEE)
-def project_and_cull(means, log_radii, logits, colours, cam, width, height, near, cutoff,
-                     alpha_min, min_radius, tab, boxes, visible, depths, radii2d, opacities,
-                     n_tiles_x, n_tiles_y, counts,
+def project_and_cull(means, log_radii, logits, colours, sem_logits, cam, width, height, near,
+                     cutoff, alpha_min, min_radius, tab, boxes, visible, depths, radii2d,
+                     opacities, probs, n_tiles_x, n_tiles_y, counts,
                      chunk_entries):  # pragma: no cover - compiled
-    """Project Gaussians (r = exp(log r), o = sigmoid(logit), mu2d = K E mu / z, r2d = f r / z)
-    and fill the table, boxes, visibility, depths, radii2d and opacities; count each chunk's
+    """Project Gaussians (r = exp(log r), o = sigmoid(logit), mu2d = K E mu / z, r2d = f r / z,
+    class probabilities softmax(semantic logits) [N, C], C >= 0) and fill the table, boxes,
+    visibility, depths, radii2d, opacities and probs; count each chunk's
     (tile, splat) entries for :func:`bin_tiles`: counts [n_project_chunks(N), T] per chunk and
     tile, chunk_entries [n_project_chunks(N) + 1] the chunk totals from index 1 on. The
     activations are :mod:`steps.raster.numba_math`'s vectorisable ones (in float32 within 2 ulp
@@ -349,8 +354,9 @@ def project_and_cull(means, log_radii, logits, colours, cam, width, height, near
         cells = np.empty((n_tiles_y + 1) * (n_tiles_x + 1), np.int64)
         chunk_entries[c + 1] = _project_chunk(
             c * PROJECT_CHUNK, min(n, (c + 1) * PROJECT_CHUNK), means, log_radii, logits,
-            colours, cam, width, height, near, cutoff, alpha_min, min_radius, tab, boxes,
-            visible, depths, radii2d, opacities, n_tiles_x, n_tiles_y, cells, counts[c])
+            colours, sem_logits, cam, width, height, near, cutoff, alpha_min, min_radius, tab,
+            boxes, visible, depths, radii2d, opacities, probs, n_tiles_x, n_tiles_y, cells,
+            counts[c])
 
 
 @njit(**_OPTS_IEEE)
@@ -771,18 +777,18 @@ def _forward_splat(st, q0, nq, u, v, s, cut2, o, alpha_max, alpha_min, t_min, k,
 
 
 @njit(fastmath=_REASSOC, inline="always", **_OPTS)
-def _accumulate(sem, st, q0, nq, feats, i):  # pragma: no cover - compiled
-    """sem[f] += weight * feats[i, N_BASE + f] over the run, for the semantic channels, four
+def _accumulate(sem, st, q0, nq, probs, i):  # pragma: no cover - compiled
+    """sem[f] += weight * probs[i, f] over the run, for the semantic channels, four
     channels per loop where possible (a one-channel loop body is so small that LLVM unrolls it
     four times, and short runs then end up in the scalar remainder)."""
     b = np.uint64(q0)
-    n_sem = feats.shape[1] - N_BASE
+    n_sem = probs.shape[1]
     f = 0
     while f + 4 <= n_sem:
-        v0 = feats[i, N_BASE + f]
-        v1 = feats[i, N_BASE + f + 1]
-        v2 = feats[i, N_BASE + f + 2]
-        v3 = feats[i, N_BASE + f + 3]
+        v0 = probs[i, f]
+        v1 = probs[i, f + 1]
+        v2 = probs[i, f + 2]
+        v3 = probs[i, f + 3]
         base = np.uint64(f * SLOT) + b
         for j in range(nq):
             w = st[_at(S_WEIGHT, b + np.uint64(j))]
@@ -793,7 +799,7 @@ def _accumulate(sem, st, q0, nq, feats, i):  # pragma: no cover - compiled
             sem[p + np.uint64(3 * SLOT)] += w * v3
         f += 4
     while f < n_sem:
-        fv = feats[i, N_BASE + f]
+        fv = probs[i, f]
         base = np.uint64(f * SLOT) + b
         for j in range(nq):
             sem[base + np.uint64(j)] += st[_at(S_WEIGHT, b + np.uint64(j))] * fv
@@ -877,21 +883,21 @@ def _backward_splat(st, q0, nq, u, v, s, cut2, o, alpha_max, alpha_min, k, f0, f
 
 
 @njit(fastmath=_REASSOC, inline="always", **_OPTS)
-def _backward_features(sem, sem_grad, st, q0, nq, feats, i, out, e):  # pragma: no cover
+def _backward_features(sem, sem_grad, st, q0, nq, probs, i, out, e):  # pragma: no cover
     """Semantic channels: dL/df_i into out[e, N_GEOM_GRADS + N_BASE + f], their dL/dalpha share
     into S_D, and the blends behind the splat (``sem``) updated; four channels per loop."""
     b = np.uint64(q0)
     zero = st.dtype.type(0.0)
-    n_sem = feats.shape[1] - N_BASE
+    n_sem = probs.shape[1]
     o1 = np.uint64(SLOT)
     o2 = np.uint64(2 * SLOT)
     o3 = np.uint64(3 * SLOT)
     f = 0
     while f + 4 <= n_sem:
-        v0 = feats[i, N_BASE + f]
-        v1 = feats[i, N_BASE + f + 1]
-        v2 = feats[i, N_BASE + f + 2]
-        v3 = feats[i, N_BASE + f + 3]
+        v0 = probs[i, f]
+        v1 = probs[i, f + 1]
+        v2 = probs[i, f + 2]
+        v3 = probs[i, f + 3]
         base = np.uint64(f * SLOT) + b
         s0 = zero
         s1 = zero
@@ -925,7 +931,7 @@ def _backward_features(sem, sem_grad, st, q0, nq, feats, i, out, e):  # pragma: 
         out[e, N_GEOM_GRADS + N_BASE + f + 3] = s3
         f += 4
     while f < n_sem:
-        fv = feats[i, N_BASE + f]
+        fv = probs[i, f]
         base = np.uint64(f * SLOT) + b
         g_sum = zero
         for j in range(nq):
@@ -1046,7 +1052,7 @@ LIVE_CHECK = 32  # entries between two updates of a tile's live rows (a power of
 
 
 @njit(parallel=True, fastmath=_REASSOC, **_OPTS)
-def forward_tiles(tab, feats, tile_start, entry_splat, entry_slot, tile_order, width, height,
+def forward_tiles(tab, probs, tile_start, entry_splat, entry_slot, tile_order, width, height,
                   n_tiles_x, alpha_max, alpha_min, t_min, out_colour, out_depth, out_sem,
                   out_trans, out_last, entry_hits,
                   slot_stats):  # pragma: no cover - compiled
@@ -1055,7 +1061,7 @@ def forward_tiles(tab, feats, tile_start, entry_splat, entry_slot, tile_order, w
     so that the caller's losses read them without strides) and the per-entry statistics
     (pixels reached by entry, ``entry_hits``; pixels reached and summed weight by slot, the
     columns S_HITS and S_WSUM of ``slot_stats`` [E, 2]: unwritten rows stay 0).
-    ``feats`` (sorted) is read only for semantic channels beyond the table's colour and depth."""
+    ``probs`` [N, C] (class probabilities) is read only for the semantic channels."""
     n_sem = out_sem.shape[2]
     n_tiles = tile_start.shape[0] - 1
     for it in prange(n_tiles):
@@ -1083,7 +1089,7 @@ def forward_tiles(tab, feats, tile_start, entry_splat, entry_slot, tile_order, w
                 prefetch_row(tab, entry_splat[ahead])
                 prefetch_row_write(slot_stats, entry_slot[ahead])
                 if n_sem > 0:
-                    prefetch_row(feats, entry_splat[ahead])
+                    prefetch_row(probs, entry_splat[ahead])
             e = np.uint64(e0 + k)  # unsigned indices: no wrap-around code for negative ones
             i = np.uint64(entry_splat[e])
             q0, nq = _box_run(tab, i, oy, r_lo, r_hi)
@@ -1097,7 +1103,7 @@ def forward_tiles(tab, feats, tile_start, entry_splat, entry_slot, tile_order, w
                                             tab.dtype.type(k), tab[i, T_F0], tab[i, T_F0 + 1],
                                             tab[i, T_F0 + 2], tab[i, T_F0 + 3], True)
                 if hits > 0:
-                    _accumulate(sem, st, q0, nq, feats, i)
+                    _accumulate(sem, st, q0, nq, probs, i)
             else:
                 hits, wsum = _forward_splat(st, q0, nq, u, v, tab[i, T_S], tab[i, T_CUT2],
                                             tab[i, T_O], alpha_max, alpha_min, t_min,
@@ -1130,7 +1136,7 @@ def _zero_slot(slot_grads, slot):  # pragma: no cover - compiled
 
 
 @njit(parallel=True, fastmath=_REASSOC, **_OPTS)
-def backward_tiles(tab, feats, tile_start, entry_splat, entry_slot, tile_order, width, height,
+def backward_tiles(tab, probs, tile_start, entry_splat, entry_slot, tile_order, width, height,
                    n_tiles_x, alpha_max, alpha_min, out_trans, out_last, entry_hits, grad_colour,
                    grad_depth, grad_silhouette, grad_sem, slot_grads):  # pragma: no cover
     """Per-entry gradients [E, 4 + F] by slot: d/du, d/dv, d/dr2d, d/dopacity, d/dfeatures, from
@@ -1176,7 +1182,7 @@ def backward_tiles(tab, feats, tile_start, entry_splat, entry_slot, tile_order, 
                 prefetch_row(tab, entry_splat[e - PREFETCH_AHEAD])
                 prefetch_row_write(slot_grads, entry_slot[e - PREFETCH_AHEAD])
                 if keep:
-                    prefetch_row(feats, entry_splat[e - PREFETCH_AHEAD])
+                    prefetch_row(probs, entry_splat[e - PREFETCH_AHEAD])
             if entry_hits[e] == 0:  # its slot stays unwritten: _sum_chunk skips it
                 continue
             i = np.uint64(entry_splat[e])
@@ -1197,7 +1203,7 @@ def backward_tiles(tab, feats, tile_start, entry_splat, entry_slot, tile_order, 
             slot_grads[slot, N_GEOM_GRADS + 2] = s2
             slot_grads[slot, N_GEOM_GRADS + 3] = s3
             if keep:
-                _backward_features(sem, sem_grad, st, q0, nq, feats, i, slot_grads, slot)
+                _backward_features(sem, sem_grad, st, q0, nq, probs, i, slot_grads, slot)
                 sx, sy, sd, so = _backward_geometry(st, q0, nq, u, v)
             _geometry_grads(slot_grads, slot, sx, sy, sd, so, s, o, tab[i, T_R])
 

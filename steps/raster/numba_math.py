@@ -132,3 +132,44 @@ def _log_sigmoid_impl(logit):  # pragma: no cover - compiled
         negative = logit if logit < zero else zero
         return negative - log1p_unit(act_exp(-abs(logit)))
     return impl
+
+
+@njit(**_OPTS)
+def softmax_rows(logits, i0, i1, probs):  # pragma: no cover - compiled
+    """probs[i] = softmax(logits[i]) = exp(l - max l) / sum exp(l - max l) for the rows
+    i0 .. i1 - 1 of logits [N, C] (C >= 1, i0 < i1; a NaN in a row makes the row NaN, as in
+    PyTorch).
+
+    A row of a few classes is too short a loop to vectorise, so the rows are copied into a
+    transposed buffer [C, i1 - i0] and the passes over it (maximum, exponentials and their sums)
+    run down its columns, many rows per vector; the results are written back row by row times
+    the reciprocal of the row's sum. (PyTorch's ``softmax`` over a last dimension of 7 took
+    27 ms for 500k rows on the 2-core machine, one short reduction per row; this takes 5.6 ms on
+    one thread, of which 3.6 ms are the two transpositions.)"""
+    n_c = logits.shape[1]
+    m = i1 - i0
+    a = np.uint64(i0)
+    rows = np.uint64(m)
+    n_cols = np.uint64(n_c)
+    buf = np.empty((n_c, m), logits.dtype)
+    top = np.empty(m, logits.dtype)
+    total = np.zeros(m, logits.dtype)
+    for r in range(rows):  # contiguous reads, scattered writes into the buffer
+        for c in range(n_cols):
+            buf[c, r] = logits[a + r, c]
+    for r in range(rows):
+        top[r] = buf[0, r]
+    for c in range(n_cols):
+        for r in range(rows):
+            x = buf[c, r]
+            top[r] = x if x > top[r] else top[r]  # a NaN never replaces the maximum ...
+    for c in range(n_cols):
+        for r in range(rows):
+            e = act_exp(buf[c, r] - top[r])  # ... but makes its own exp, and so the sum, NaN
+            buf[c, r] = e
+            total[r] += e
+    for r in range(rows):
+        total[r] = logits.dtype.type(1.0) / total[r]
+    for r in range(rows):
+        for c in range(n_cols):
+            probs[a + r, c] = buf[c, r] * total[r]
