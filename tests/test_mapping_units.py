@@ -16,7 +16,7 @@ from steps.mapping.checkpoint import CheckpointError, load_checkpoint, save_chec
 from steps.mapping.construct import MappingDivergedError, Mapper, View, rows_in_view
 from steps.mapping.densify import densify, densify_mask, stride_mask
 from steps.mapping.frames import block_centre, block_mean, prepare_frame, split_frames
-from steps.mapping.gaussians import GaussianMap, pixels_to_gaussians, render_rows
+from steps.mapping.gaussians import GaussianMap, RowLeaves, pixels_to_gaussians, render_rows
 from steps.mapping.losses import psnr, semantic_cross_entropy, ssim_map
 from steps.mapping.optim import SelectiveAdam
 from steps.mapping.params import MappingParams, mapping_params
@@ -115,6 +115,34 @@ def test_densify_mask_terms():
     assert densify_mask(s2, rd2, d2, valid, 0.5, 50.0, 0.1).tolist() == [[True, True, True, False]]
     grid = stride_mask(torch.ones(4, 4, dtype=torch.bool), 2)
     assert grid.nonzero().tolist() == [[1, 1], [1, 3], [3, 1], [3, 3]]
+
+
+@pytest.mark.parametrize("backend,semantics", [("numba", True), ("numba", False),
+                                               ("reference", True)])
+def test_row_leaves_give_the_gradient_of_the_packed_rows(backend, semantics):
+    # One leaf per parameter (RowLeaves) against slices of one packed leaf: bitwise equal
+    # gradients, zeros in the semantic columns when semantics are not rendered.
+    frame, k = _plane_frame()
+    gmap = _map_of(frame, k, torch.ones(32, 24, dtype=torch.bool), opacity=0.6)
+    gmap.data[:, 8:] = torch.randn(len(gmap), C, generator=torch.Generator().manual_seed(3))
+    cam = View(k, 24, 32).camera(frame)
+    g = torch.Generator().manual_seed(4)
+    weights = [torch.randn(s, generator=g) for s in ((32, 24, 3), (32, 24), (32, 24), (32, 24, C))]
+
+    def loss(out):
+        sem = out.semantics if semantics else torch.zeros(32, 24, C)
+        return sum((t * w).sum() for t, w in zip((out.colour, out.depth, out.silhouette, sem),
+                                                  weights))
+
+    packed = gmap.data.clone().requires_grad_(True)
+    loss(render_rows(packed, cam, RasterSettings(), semantics, backend)).backward()
+    leaves = RowLeaves.of(gmap.data)
+    loss(leaves.render(cam, RasterSettings(), semantics, backend)).backward()
+    got = leaves.packed_grad()
+    assert got.shape == packed.shape and got.is_contiguous()
+    assert torch.equal(got, packed.grad)
+    assert torch.count_nonzero(got[:, :8]) > 0
+    assert (torch.count_nonzero(got[:, 8:]) > 0) == semantics
 
 
 def test_densification_adds_gaussians_only_where_the_map_misses():

@@ -25,7 +25,7 @@ from torch import Tensor
 from ..raster import Camera, RasterSettings
 from .densify import densify
 from .frames import FrameData
-from .gaussians import GaussianMap, LOG_RADII, MEANS, render_rows
+from .gaussians import GaussianMap, LOG_RADII, MEANS, RowLeaves
 from .losses import LossTerms, mapping_loss
 from .optim import SelectiveAdam, column_learning_rates
 from .params import MappingParams
@@ -158,8 +158,8 @@ class Mapper:
     def step(self, frame: FrameData, rows: Tensor, context: str) -> LossTerms:
         p = self.params
         semantic = p.loss.semantic > 0 and self.stats.steps % p.semantic_every == 0
-        sub = self.gmap.data[rows].detach().clone().requires_grad_(True)  # [M, 8 + C]
-        out = render_rows(sub, self.view.camera(frame), self.settings, semantics=semantic)
+        leaves = RowLeaves.of(self.gmap.data[rows])  # [M, 8 + C] as one leaf per parameter
+        out = leaves.render(self.view.camera(frame), self.settings, semantics=semantic)
         terms = mapping_loss(out.colour, out.depth, out.silhouette, out.semantics if semantic else None,
                              frame.rgb, frame.depth, frame.valid, frame.labels,
                              p.loss.colour, p.loss.colour_l1_share, p.loss.depth, p.loss.semantic,
@@ -171,7 +171,7 @@ class Mapper:
                 f"(limit mapping.max_loss = {p.max_loss:g}); terms {terms.as_floats()}. "
                 "No checkpoint was written; lower the learning rates (mapping.lr) or check the inputs.")
         terms.total.backward()
-        grad = sub.grad
+        grad = leaves.packed_grad()  # [M, 8 + C]
         if not bool(torch.isfinite(grad).all()):
             raise MappingDivergedError(
                 f"mapping diverged at {context}, frame {frame.index}: non-finite gradients "

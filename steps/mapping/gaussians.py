@@ -81,6 +81,45 @@ def render_rows(rows: Tensor, camera: Camera, settings: RasterSettings, semantic
                      camera, rows[:, SEMANTIC_START:] if semantics else None, settings, backend)
 
 
+@dataclass
+class RowLeaves:
+    """Packed parameter rows [M, 8 + C] as one contiguous leaf tensor per parameter, each
+    requiring grad, for an optimisation step: :meth:`render` draws them and :meth:`packed_grad`
+    gives the gradient of the packed rows after ``backward()``.
+
+    Rendering slices of one packed leaf instead costs autograd a zero-filled [M, 8 + C] tensor
+    and an addition per slice in the backward (five of them), and the rasterizer a copy of each
+    strided slice: about 10 ms per step at 300k rows and 160x120 on the 2-core machine
+    (49 against 60 ms per forward+backward); the gradients are bitwise the same."""
+
+    means: Tensor  # [M, 3]
+    colours: Tensor  # [M, 3]
+    log_radii: Tensor  # [M]
+    logit_opacities: Tensor  # [M]
+    semantic_logits: Tensor  # [M, C]
+
+    @staticmethod
+    def of(rows: Tensor) -> "RowLeaves":
+        rows = rows.detach()
+        parts = (rows[:, MEANS], rows[:, COLOURS], rows[:, LOG_RADII], rows[:, LOGIT_OPACITIES],
+                 rows[:, SEMANTIC_START:])
+        return RowLeaves(*(p.clone(memory_format=torch.contiguous_format).requires_grad_(True)
+                           for p in parts))
+
+    def render(self, camera: Camera, settings: RasterSettings, semantics: bool = True,
+               backend: str = "auto") -> RenderOutput:
+        return rasterize(self.means, self.log_radii, self.logit_opacities, self.colours, camera,
+                         self.semantic_logits if semantics else None, settings, backend)
+
+    def packed_grad(self) -> Tensor:
+        """[M, 8 + C] gradient in the packed column order (0 for parameters without one)."""
+        def grad(t: Tensor) -> Tensor:
+            g = t.grad if t.grad is not None else torch.zeros_like(t)
+            return g.reshape(t.shape[0], -1)
+        return torch.cat([grad(self.means), grad(self.colours), grad(self.log_radii),
+                          grad(self.logit_opacities), grad(self.semantic_logits)], dim=1)
+
+
 def pixels_to_gaussians(
     rgb: Tensor,  # [H, W, 3] in [0, 1]
     depth: Tensor,  # [H, W] metres
