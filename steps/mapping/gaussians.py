@@ -1,8 +1,8 @@
 """The Semantic Gaussian parameter container and new Gaussians from pixels.
 
 All per-Gaussian parameters live in one packed tensor ``data`` [N, 8 + C] so that an optimisation
-step can gather the rows one view sees, differentiate them as a small leaf tensor and scatter the
-Adam update back (:mod:`steps.mapping.optim`). Columns:
+step can gather the rows one view sees, differentiate them (as one small leaf per parameter,
+:class:`RowLeaves`) and scatter the Adam update back (:mod:`steps.mapping.optim`). Columns:
 
     0:3  means            world frame (habitat: +y up), metres
     3:6  colours          RGB, used as given by the rasterizer (no activation), ~[0, 1]
