@@ -1,10 +1,10 @@
 """Adam on the rows of the packed parameter tensor that a step actually rendered.
 
 Each optimisation step renders one view: the rows it can see are gathered into small leaf tensors
-(one per parameter, :class:`steps.mapping.gaussians.RowLeaves`), differentiated, and only the rows that touched a pixel (``n_pixels > 0``) get an Adam update, with
-per-row step counts for the bias correction ("selective" / sparse Adam as in gsplat). Rows out of
-view keep their moments, so the cost of a step is proportional to the Gaussians in view, not to
-the map. Learning rates are per column (per parameter kind). On the CPU one fused Numba kernel
+(one per parameter, :class:`steps.mapping.gaussians.RowLeaves`), differentiated, and only the rows
+that touched a pixel (``n_pixels > 0``) get an Adam update, with per-row step counts for the bias
+correction ("selective" / sparse Adam as in gsplat). Rows out of view keep their moments, so the
+cost of a step is proportional to the Gaussians in view, not to the map. Learning rates are per column (per parameter kind). On the CPU one fused Numba kernel
 does the update (rows are unique, so its parallel loop has no races); elsewhere PyTorch ops.
 """
 
