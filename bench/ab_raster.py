@@ -10,6 +10,7 @@ imported as the package ``raster_base`` (its modules import each other relativel
 
     python bench/ab_raster.py                      # HEAD against the working tree, 200k, 320x240
     python bench/ab_raster.py --rev HEAD~3 -n 500000 -r 640x480 --pairs 20
+    python bench/ab_raster.py -n 500000 -r 160x120 --classes 7  # with semantic channels
 """
 
 from __future__ import annotations
@@ -52,6 +53,7 @@ def main() -> None:
     ap.add_argument("-n", "--gaussians", type=int, default=200_000)
     ap.add_argument("-r", "--resolution", default="320x240", help="WIDTHxHEIGHT")
     ap.add_argument("--pairs", type=int, default=40, help="forward+backward steps of each version")
+    ap.add_argument("--classes", type=int, default=0, help="semantic classes (0: none)")
     args = ap.parse_args()
     width, height = (int(x) for x in args.resolution.split("x"))
 
@@ -73,22 +75,25 @@ def run(args: argparse.Namespace, tmp: Path, width: int, height: int) -> None:
     from steps import raster as work
     from steps.raster.scenes import pinhole_camera, room_scene
 
-    scene = room_scene(args.gaussians, n_classes=0, seed=0).parameters()
+    scene = room_scene(args.gaussians, n_classes=args.classes, seed=0).parameters()
     camera = pinhole_camera(width, height)
     g = torch.Generator().manual_seed(1)
     g_colour = torch.randn(height, width, 3, generator=g)
     g_depth = torch.randn(height, width, generator=g)
     g_sil = torch.randn(height, width, generator=g)
-    leaves = (scene.means, scene.log_radii, scene.logit_opacities, scene.colours)
+    g_sem = torch.randn(height, width, args.classes, generator=g)
+    sem = scene.semantic_logits if args.classes else None
+    leaves = (scene.means, scene.log_radii, scene.logit_opacities, scene.colours,
+              scene.semantic_logits)
 
     def step(mod) -> float:
         for t in leaves:  # optimizer.zero_grad(set_to_none=True)
             t.grad = None
         t0 = time.perf_counter()
         out = mod.rasterize(scene.means, scene.log_radii, scene.logit_opacities, scene.colours,
-                            camera, None, mod.RasterSettings(), backend="numba")
+                            camera, sem, mod.RasterSettings(), backend="numba")
         ((out.colour * g_colour).sum() + (out.depth * g_depth).sum()
-         + (out.silhouette * g_sil).sum()).backward()
+         + (out.silhouette * g_sil).sum() + (out.semantics * g_sem).sum()).backward()
         return time.perf_counter() - t0
 
     versions = {"base": base, "work": work}
@@ -105,7 +110,8 @@ def run(args: argparse.Namespace, tmp: Path, width: int, height: int) -> None:
             order = ("base", "work") if k % 2 == 0 else ("work", "base")  # no order bias
             for name in order:
                 times[name].append(step(versions[name]))
-    print(f"{args.gaussians} Gaussians, {width}x{height}, {args.pairs} pairs, base = {args.rev}")
+    print(f"{args.gaussians} Gaussians, {width}x{height}, {args.classes} classes, {args.pairs} pairs, "
+          f"base = {args.rev}")
     for name, ts in times.items():
         stages = "  ".join(f"{k} {1e3 * v / args.pairs:.1f}" for k, v in phases[name].items())
         print(f"{name}: f+b median {1e3 * statistics.median(ts):.1f} ms, "

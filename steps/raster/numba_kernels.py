@@ -776,19 +776,32 @@ def _forward_splat(st, q0, nq, u, v, s, cut2, o, alpha_max, alpha_min, t_min, k,
     return n_hit, vsum(w_sum)
 
 
+@njit(inline="always", **_OPTS)
+def _sem_slots(n_sem):  # pragma: no cover - compiled
+    """Slots of a tile's semantic buffers: the channels rounded up to whole groups of four (the
+    padded channels hold zeros throughout)."""
+    return max((n_sem + 3) // 4 * 4, 1)
+
+
+@njit(inline="always", **_OPTS)
+def _four_probs(probs, i, f):  # pragma: no cover - compiled
+    """probs[i, f .. f + 3], with 0 for channels past the last (a padded group)."""
+    n = probs.shape[1]
+    zero = probs.dtype.type(0.0)
+    return (probs[i, f], probs[i, f + 1] if f + 1 < n else zero,
+            probs[i, f + 2] if f + 2 < n else zero, probs[i, f + 3] if f + 3 < n else zero)
+
+
 @njit(fastmath=_REASSOC, inline="always", **_OPTS)
 def _accumulate(sem, st, q0, nq, probs, i):  # pragma: no cover - compiled
-    """sem[f] += weight * probs[i, f] over the run, for the semantic channels, four
-    channels per loop where possible (a one-channel loop body is so small that LLVM unrolls it
-    four times, and short runs then end up in the scalar remainder)."""
+    """sem[f] += weight * probs[i, f] over the run, for the semantic channels, four channels per
+    loop, the last group padded with zero channels (``sem`` has :func:`_sem_slots` slots): a
+    one-channel loop body is so small that LLVM unrolls it four times, short runs then end up in
+    its scalar remainder, and each extra loop is one more pass over the run (with 7 classes,
+    two passes of 4 + 4 channels instead of four of 4 + 1 + 1 + 1: 0.986-0.991 of the step)."""
     b = np.uint64(q0)
-    n_sem = probs.shape[1]
-    f = 0
-    while f + 4 <= n_sem:
-        v0 = probs[i, f]
-        v1 = probs[i, f + 1]
-        v2 = probs[i, f + 2]
-        v3 = probs[i, f + 3]
+    for f in range(0, probs.shape[1], 4):
+        v0, v1, v2, v3 = _four_probs(probs, i, f)
         base = np.uint64(f * SLOT) + b
         for j in range(nq):
             w = st[_at(S_WEIGHT, b + np.uint64(j))]
@@ -797,13 +810,6 @@ def _accumulate(sem, st, q0, nq, probs, i):  # pragma: no cover - compiled
             sem[p + np.uint64(SLOT)] += w * v1
             sem[p + np.uint64(2 * SLOT)] += w * v2
             sem[p + np.uint64(3 * SLOT)] += w * v3
-        f += 4
-    while f < n_sem:
-        fv = probs[i, f]
-        base = np.uint64(f * SLOT) + b
-        for j in range(nq):
-            sem[base + np.uint64(j)] += st[_at(S_WEIGHT, b + np.uint64(j))] * fv
-        f += 1
 
 
 @njit(inline="always", **_OPTS)
@@ -885,19 +891,18 @@ def _backward_splat(st, q0, nq, u, v, s, cut2, o, alpha_max, alpha_min, k, f0, f
 @njit(fastmath=_REASSOC, inline="always", **_OPTS)
 def _backward_features(sem, sem_grad, st, q0, nq, probs, i, out, e):  # pragma: no cover
     """Semantic channels: dL/df_i into out[e, N_GEOM_GRADS + N_BASE + f], their dL/dalpha share
-    into S_D, and the blends behind the splat (``sem``) updated; four channels per loop."""
+    into S_D, and the blends behind the splat (``sem``) updated; four channels per loop, the last
+    group padded as in :func:`_accumulate` (zero probabilities and gradients: they add nothing
+    and are not written out)."""
     b = np.uint64(q0)
     zero = st.dtype.type(0.0)
     n_sem = probs.shape[1]
     o1 = np.uint64(SLOT)
     o2 = np.uint64(2 * SLOT)
     o3 = np.uint64(3 * SLOT)
-    f = 0
-    while f + 4 <= n_sem:
-        v0 = probs[i, f]
-        v1 = probs[i, f + 1]
-        v2 = probs[i, f + 2]
-        v3 = probs[i, f + 3]
+    col = N_GEOM_GRADS + N_BASE
+    for f in range(0, n_sem, 4):
+        v0, v1, v2, v3 = _four_probs(probs, i, f)
         base = np.uint64(f * SLOT) + b
         s0 = zero
         s1 = zero
@@ -925,26 +930,13 @@ def _backward_features(sem, sem_grad, st, q0, nq, probs, i, out, e):  # pragma: 
             sem[p + o1] = h1 + a * (v1 - h1)
             sem[p + o2] = h2 + a * (v2 - h2)
             sem[p + o3] = h3 + a * (v3 - h3)
-        out[e, N_GEOM_GRADS + N_BASE + f] = s0
-        out[e, N_GEOM_GRADS + N_BASE + f + 1] = s1
-        out[e, N_GEOM_GRADS + N_BASE + f + 2] = s2
-        out[e, N_GEOM_GRADS + N_BASE + f + 3] = s3
-        f += 4
-    while f < n_sem:
-        fv = probs[i, f]
-        base = np.uint64(f * SLOT) + b
-        g_sum = zero
-        for j in range(nq):
-            q = b + np.uint64(j)
-            p = base + np.uint64(j)
-            a = st[_at(S_A, q)]
-            gr = sem_grad[p]
-            behind = sem[p]
-            st[_at(S_D, q)] += (fv - behind) * gr
-            g_sum += a * st[_at(S_T, q)] * gr
-            sem[p] = behind + a * (fv - behind)
-        out[e, N_GEOM_GRADS + N_BASE + f] = g_sum
-        f += 1
+        out[e, col + f] = s0
+        if f + 1 < n_sem:
+            out[e, col + f + 1] = s1
+        if f + 2 < n_sem:
+            out[e, col + f + 2] = s2
+        if f + 3 < n_sem:
+            out[e, col + f + 3] = s3
 
 
 @njit(fastmath=_REASSOC, inline="always", **_OPTS)
@@ -1073,7 +1065,7 @@ def forward_tiles(tab, probs, tile_start, entry_splat, entry_slot, tile_order, w
         fox = tab.dtype.type(ox)  # int - float would promote to float64
         foy = tab.dtype.type(oy)
         st = _tile_state(N_FWD_SLOTS, tab)
-        sem = np.zeros(max(n_sem, 1) * SLOT, tab.dtype)
+        sem = np.zeros(_sem_slots(n_sem) * SLOT, tab.dtype)
         for q in range(TILE_PIXELS):
             st[S_TRANS * SLOT + q] = -1.0  # pixels outside the image start finished
             st[S_LAST * SLOT + q] = -1.0
@@ -1154,8 +1146,8 @@ def backward_tiles(tab, probs, tile_start, entry_splat, entry_slot, tile_order, 
         fox = tab.dtype.type(ox)
         foy = tab.dtype.type(oy)
         st = _tile_state(N_BWD_SLOTS, tab)
-        sem = np.zeros(max(n_sem, 1) * SLOT, tab.dtype)
-        sem_grad = np.zeros(max(n_sem, 1) * SLOT, tab.dtype)
+        sem = np.zeros(_sem_slots(n_sem) * SLOT, tab.dtype)
+        sem_grad = np.zeros(_sem_slots(n_sem) * SLOT, tab.dtype)
         for q in range(TILE_PIXELS):
             st[S_TRANS * SLOT + q] = 1.0
             st[S_LAST * SLOT + q] = -1.0
