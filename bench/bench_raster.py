@@ -12,7 +12,7 @@ the kernels loaded.
 
     python bench/bench_raster.py                       # the full grid
     python bench/bench_raster.py -n 200000 -r 320x240  # one point
-    python bench/bench_raster.py --skip-reference 500000@640x480 --wait-quiet 120
+    python bench/bench_raster.py --skip-reference 500000@640x480,500000@480x640 --wait-quiet 120
     python bench/bench_raster.py -n 200000 -r 320x240 -b numba --phases  # where the time goes
 
 On a shared machine other processes distort the times; ``--wait-quiet S`` waits up to S seconds
@@ -169,8 +169,8 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("-n", "--gaussians", default="50000,200000,500000",
                     help="comma-separated Gaussian counts")
-    ap.add_argument("-r", "--resolutions", default="160x120,320x240,640x480",
-                    help="comma-separated WIDTHxHEIGHT")
+    ap.add_argument("-r", "--resolutions", default="160x120,320x240,640x480,480x640",
+                    help="comma-separated WIDTHxHEIGHT (480x640: the IIN agent's portrait sensor)")
     ap.add_argument("-b", "--backends", default="numba,reference")
     ap.add_argument("--skip-reference", default="",
                     help="comma-separated N@WxH points where the reference is not run")
