@@ -10,7 +10,7 @@ import torch
 from steps.raster import Camera, RasterSettings, label_image, rasterize, scalar_label_image
 from steps.raster import numba_kernels as nk
 from steps.raster.scenes import GaussianScene, pinhole_camera, random_scene, room_scene
-from steps.raster.numba_backend import camera_vector
+from steps.raster.numba_backend import camera_vector, project_splats
 from tests.conftest import gradcheck_rasterizer
 
 
@@ -323,34 +323,20 @@ def test_binning_equals_a_slow_twin(threads):
     means[::97, 2] = means[5, 2]  # equal depths where the camera looks along z
     means[::89] *= -1.0
     cam = pinhole_camera(width, height)
-    n_tiles_x, n_tiles_y = -(-width // nk.TILE_W), -(-height // nk.TILE_H)
-    n_chunks = nk.n_project_chunks(n)
-    tab = np.empty((n, nk.N_TAB), np.float32)
-    boxes = np.empty((n, 4), np.int32)
-    visible = np.zeros(n, np.bool_)
-    depths = np.empty(n, np.float32)
-    radii2d = np.zeros(n, np.float32)
-    opacities = np.empty(n, np.float32)
-    counts = np.empty((n_chunks, n_tiles_x * n_tiles_y), np.int64)
-    chunk_entries = np.empty(n_chunks + 1, np.int64)
-    st = RasterSettings()
-    f = np.float32
     before = numba.get_num_threads()
     try:
         numba.set_num_threads(min(threads, numba.config.NUMBA_NUM_THREADS))
-        nk.project_and_cull(means.numpy(), scene.log_radii.detach().numpy().ravel(),
-                            scene.logit_opacities.detach().numpy().ravel(),
-                            scene.colours.detach().numpy(), np.zeros((n, 0), np.float32),
-                            camera_vector(cam, torch.float32), width, height, f(st.near),
-                            f(st.cutoff_sigma), f(st.alpha_min), f(st.min_radius2d), tab, boxes,
-                            visible, depths, radii2d, opacities, np.zeros((n, 0), np.float32),
-                            n_tiles_x, n_tiles_y, counts, chunk_entries)
-        got = nk.bin_tiles(boxes, visible, depths.view(np.uint32), n_tiles_x, n_tiles_y, counts,
-                           chunk_entries)
+        p = project_splats(means.numpy(), scene.log_radii.detach().numpy().ravel(),
+                           scene.logit_opacities.detach().numpy().ravel(),
+                           scene.colours.detach().numpy(), np.zeros((n, 0), np.float32),
+                           camera_vector(cam, torch.float32), width, height, RasterSettings())
+        got = nk.bin_tiles(p.boxes, p.visible, p.depth_keys(), p.n_tiles_x, p.n_tiles_y,
+                           p.counts, p.chunk_entries)
     finally:
         numba.set_num_threads(before)
+    visible, depths = p.visible, p.depths
     assert 0.5 * n < visible.sum() < n and len(np.unique(depths[visible])) < visible.sum()
-    want = _bin_twin(boxes, visible, depths, n_tiles_x, n_tiles_y)
+    want = _bin_twin(p.boxes, visible, depths, p.n_tiles_x, p.n_tiles_y)
     names = ("tile_start", "entry_splat", "splat_start", "slot_splat", "entry_slot")
     for name, a, b in zip(names, got, want):
         assert np.array_equal(a, b), name

@@ -79,43 +79,69 @@ def camera_vector(camera: Camera, dtype: torch.dtype) -> np.ndarray:
     return torch.cat([k[0, :3], k[1, 1:3], e[:3, :].reshape(-1)]).contiguous().numpy()
 
 
-def build_plan(means: np.ndarray, log_radii: np.ndarray, logits: np.ndarray, colours: np.ndarray,
-               semantic_logits: np.ndarray, cam: np.ndarray, width: int, height: int,
-               settings: RasterSettings) -> _Plan:
-    """Project, cull and bin into depth-sorted tile lists (arrays of one dtype: means [N, 3],
-    log radii [N], opacity logits [N], colours [N, 3], semantic logits [N, C], C >= 0)."""
+@dataclass
+class Projection:
+    """What :func:`project_splats` computes, for the binning and the tile kernels."""
+
+    tab: np.ndarray  # [N, N_TAB] per-splat table
+    boxes: np.ndarray  # [N, 4] int32 pixel boxes x0, x1, y0, y1 (inclusive)
+    visible: np.ndarray  # [N] bool
+    depths: np.ndarray  # [N] camera z
+    radii2d: np.ndarray  # [N] projected radii, pixels
+    opacities: np.ndarray  # [N] sigmoid(logits)
+    probs: np.ndarray  # [N, C] softmax(semantic logits)
+    counts: np.ndarray  # [chunks, tiles] int64 entries per projection chunk and tile
+    chunk_entries: np.ndarray  # [chunks + 1] int64 entries per chunk, from index 1 on
+    n_tiles_x: int
+    n_tiles_y: int
+
+    def depth_keys(self) -> np.ndarray:
+        """Unsigned keys that order like the depths: visible depths are > near >= 0, so their
+        bit patterns do."""
+        return self.depths.view(np.uint32 if self.depths.dtype == np.float32 else np.uint64)
+
+
+def project_splats(means: np.ndarray, log_radii: np.ndarray, logits: np.ndarray,
+                   colours: np.ndarray, semantic_logits: np.ndarray, cam: np.ndarray, width: int,
+                   height: int, settings: RasterSettings) -> Projection:
+    """The activations, projection, culling, boxes and per-tile entry counts of every splat
+    (arrays of one dtype: means [N, 3], log radii [N], opacity logits [N], colours [N, 3],
+    semantic logits [N, C], C >= 0)."""
     n = means.shape[0]
     n_sem = semantic_logits.shape[1]
     dt = means.dtype.type
-    tab = np.empty((n, nk.N_TAB), means.dtype)
-    boxes = np.empty((n, 4), np.int32)
-    visible = np.zeros(n, np.bool_)
-    depths = np.empty(n, means.dtype)
-    radii2d = np.zeros(n, means.dtype)
-    opacities = np.empty(n, means.dtype)
-    probs = np.empty((n, n_sem), means.dtype)
     n_tiles_x = -(-width // nk.TILE_W)
     n_tiles_y = -(-height // nk.TILE_H)
     n_chunks = nk.n_project_chunks(n)
-    counts = np.empty((n_chunks, n_tiles_x * n_tiles_y), np.int64)  # entries per chunk and tile
-    chunk_entries = np.empty(n_chunks + 1, np.int64)
-    t0 = time.perf_counter()
+    p = Projection(np.empty((n, nk.N_TAB), means.dtype), np.empty((n, 4), np.int32),
+                   np.zeros(n, np.bool_), np.empty(n, means.dtype), np.zeros(n, means.dtype),
+                   np.empty(n, means.dtype), np.empty((n, n_sem), means.dtype),
+                   np.empty((n_chunks, n_tiles_x * n_tiles_y), np.int64),
+                   np.empty(n_chunks + 1, np.int64), n_tiles_x, n_tiles_y)
     if n > 0:
         nk.project_and_cull(means, log_radii, logits, colours, semantic_logits, cam, width,
                             height, dt(settings.near), dt(settings.cutoff_sigma),
-                            dt(settings.alpha_min), dt(settings.min_radius2d), tab, boxes,
-                            visible, depths, radii2d, opacities, probs, n_tiles_x, n_tiles_y,
-                            counts, chunk_entries)
+                            dt(settings.alpha_min), dt(settings.min_radius2d), p.tab, p.boxes,
+                            p.visible, p.depths, p.radii2d, p.opacities, p.probs, n_tiles_x,
+                            n_tiles_y, p.counts, p.chunk_entries)
+    return p
+
+
+def build_plan(means: np.ndarray, log_radii: np.ndarray, logits: np.ndarray, colours: np.ndarray,
+               semantic_logits: np.ndarray, cam: np.ndarray, width: int, height: int,
+               settings: RasterSettings) -> _Plan:
+    """Project, cull and bin into depth-sorted tile lists (the arguments of
+    :func:`project_splats`)."""
+    t0 = time.perf_counter()
+    p = project_splats(means, log_radii, logits, colours, semantic_logits, cam, width, height,
+                       settings)
     t0 = _lap("project", t0)
-    threads = _threads()
-    # Visible depths are > near >= 0: their bit patterns order like the values.
-    keys = depths.view(np.uint32 if means.dtype == np.float32 else np.uint64)
     tile_start, entry_splat, splat_start, slot_splat, entry_slot = nk.bin_tiles(
-        boxes, visible, keys, n_tiles_x, n_tiles_y, counts, chunk_entries)
-    tile_order = nk.interleaved_tiles(n_tiles_x * n_tiles_y, threads)
+        p.boxes, p.visible, p.depth_keys(), p.n_tiles_x, p.n_tiles_y, p.counts, p.chunk_entries)
+    tile_order = nk.interleaved_tiles(p.n_tiles_x * p.n_tiles_y, _threads())
     _lap("bin", t0)
-    return _Plan(tab, probs, tile_start, entry_splat, splat_start, slot_splat, entry_slot,
-                 tile_order, n_tiles_x, nk.N_BASE + n_sem, radii2d, opacities)
+    return _Plan(p.tab, p.probs, tile_start, entry_splat, splat_start, slot_splat, entry_slot,
+                 tile_order, p.n_tiles_x, nk.N_BASE + p.probs.shape[1], p.radii2d, p.opacities)
 
 
 def _vector(t: Tensor, dtype: torch.dtype) -> np.ndarray:
