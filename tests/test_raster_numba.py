@@ -1,6 +1,10 @@
 """The Numba fast path against the PyTorch reference: values, every gradient, edge cases."""
 
 import math
+import os
+import subprocess
+import sys
+from pathlib import Path
 
 import numba
 import numpy as np
@@ -430,3 +434,37 @@ def test_unwritten_entry_slots_are_never_read(monkeypatch):
     dirty = grads()
     for a, b in zip(clean, dirty):
         assert torch.equal(a, b)
+
+
+_RENDER_AND_SAVE = """
+import sys
+import numpy as np, torch
+from steps.raster import rasterize
+from steps.raster.scenes import pinhole_camera, room_scene
+sc = room_scene(3000, n_classes=3, seed=0, ref_width=64).parameters()
+out = rasterize(sc.means, sc.log_radii, sc.logit_opacities, sc.colours, pinhole_camera(64, 48),
+                sc.semantic_logits, backend="numba")
+g = torch.Generator().manual_seed(1)
+sum((t * torch.randn(t.shape, generator=g)).sum()
+    for t in (out.colour, out.depth, out.silhouette, out.semantics)).backward()
+np.savez(sys.argv[1], *[t.detach().numpy() for t in (
+    out.colour, out.depth, out.silhouette, out.semantics, sc.means.grad, sc.log_radii.grad,
+    sc.logit_opacities.grad, sc.colours.grad, sc.semantic_logits.grad)])
+"""
+
+
+def test_kernels_from_the_cache_equal_a_fresh_compile(tmp_path):
+    # A first run compiles the kernels and writes Numba's cache, the next loads them from it: the
+    # results must be bitwise the same (an auto-vectorised reduction once summed in a different
+    # order in the two cases). Two subprocesses with a private, empty cache directory.
+    env = dict(os.environ, NUMBA_CACHE_DIR=str(tmp_path / "numba_cache"))
+    root = Path(__file__).resolve().parents[1]
+    runs = []
+    for name in ("fresh", "cached"):
+        out = tmp_path / f"{name}.npz"
+        subprocess.run([sys.executable, "-c", _RENDER_AND_SAVE, str(out)], env=env, cwd=root,
+                       check=True)
+        runs.append(np.load(out))
+    assert any((tmp_path / "numba_cache").rglob("*.nbc"))  # the second run had a cache to load
+    for key in runs[0].files:
+        assert np.array_equal(runs[0][key], runs[1][key]), key

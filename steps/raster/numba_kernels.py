@@ -792,24 +792,22 @@ def _four_probs(probs, i, f):  # pragma: no cover - compiled
             probs[i, f + 2] if f + 2 < n else zero, probs[i, f + 3] if f + 3 < n else zero)
 
 
-@njit(fastmath=_REASSOC, inline="always", **_OPTS)
+@njit(inline="always", **_OPTS)
 def _accumulate(sem, st, q0, nq, probs, i):  # pragma: no cover - compiled
     """sem[f] += weight * probs[i, f] over the run, for the semantic channels, four channels per
-    loop, the last group padded with zero channels (``sem`` has :func:`_sem_slots` slots): a
-    one-channel loop body is so small that LLVM unrolls it four times, short runs then end up in
-    its scalar remainder, and each extra loop is one more pass over the run (with 7 classes,
-    two passes of 4 + 4 channels instead of four of 4 + 1 + 1 + 1: 0.986-0.991 of the step)."""
-    b = np.uint64(q0)
+    pass with explicit run vectors, the last group padded with zero channels (``sem`` has
+    :func:`_sem_slots` slots; with 7 classes two passes of 4 + 4 channels instead of four of
+    4 + 1 + 1 + 1 took 0.986-0.991 of the step)."""
     for f in range(0, probs.shape[1], 4):
         v0, v1, v2, v3 = _four_probs(probs, i, f)
-        base = np.uint64(f * SLOT) + b
-        for j in range(nq):
-            w = st[_at(S_WEIGHT, b + np.uint64(j))]
-            p = base + np.uint64(j)
-            sem[p] += w * v0
-            sem[p + np.uint64(SLOT)] += w * v1
-            sem[p + np.uint64(2 * SLOT)] += w * v2
-            sem[p + np.uint64(3 * SLOT)] += w * v3
+        base = f * SLOT + q0
+        for j in range(0, nq, RUN_LANES):
+            w = _vload_run(st, S_WEIGHT * SLOT + q0 + j)
+            p = base + j
+            _vstore_run(sem, p, _vload_run(sem, p) + w * v0)
+            _vstore_run(sem, p + SLOT, _vload_run(sem, p + SLOT) + w * v1)
+            _vstore_run(sem, p + 2 * SLOT, _vload_run(sem, p + 2 * SLOT) + w * v2)
+            _vstore_run(sem, p + 3 * SLOT, _vload_run(sem, p + 3 * SLOT) + w * v3)
 
 
 @njit(inline="always", **_OPTS)
@@ -848,7 +846,8 @@ def _to8(x):  # pragma: no cover - compiled
 def _backward_splat(st, q0, nq, u, v, s, cut2, o, alpha_max, alpha_min, k, f0, f1, f2, f3,
                     keep):  # pragma: no cover - compiled
     """Undo one splat, back to front, over the run and return its gradient sums
-    (sum c dx, sum c dy, sum c d2, sum c, dL/df0..3) with c = dL/dalpha G / falloff_scale: the
+    (sum c dx, sum c dy, sum c d2, sum c, dL/df0..3, as eight-lane partial sums for one
+    :func:`vsum8`) with c = dL/dalpha G / falloff_scale: the
     geometry gradients are these times o falloff_scale (for u, v, r) and falloff_scale (for o);
     see :func:`_geometry_grads`.
 
@@ -883,82 +882,87 @@ def _backward_splat(st, q0, nq, u, v, s, cut2, o, alpha_max, alpha_min, k, f0, f
         dy = dy + ROWS_PER_VECTOR
     sx = so * dx
     sd = sd + so * dx2
-    r = vsum8(_to8(sx), _to8(sy), _to8(sd), _to8(so), _to8(s0), _to8(s1), _to8(s2), _to8(s3))
-    return (vget(r, 0), vget(r, 1), vget(r, 2), vget(r, 3), vget(r, 4), vget(r, 5), vget(r, 6),
-            vget(r, 7))
+    return (_to8(sx), _to8(sy), _to8(sd), _to8(so), _to8(s0), _to8(s1), _to8(s2), _to8(s3))
 
 
-@njit(fastmath=_REASSOC, inline="always", **_OPTS)
+@njit(inline="always", **_OPTS)
 def _backward_features(sem, sem_grad, st, q0, nq, probs, i, out, e):  # pragma: no cover
     """Semantic channels: dL/df_i into out[e, N_GEOM_GRADS + N_BASE + f], their dL/dalpha share
-    into S_D, and the blends behind the splat (``sem``) updated; four channels per loop, the last
-    group padded as in :func:`_accumulate` (zero probabilities and gradients: they add nothing
-    and are not written out)."""
-    b = np.uint64(q0)
-    zero = st.dtype.type(0.0)
+    into S_D, and the blends behind the splat (``sem``) updated; four channels per pass over the
+    run, the last group padded as in :func:`_accumulate` (zero probabilities and gradients: they
+    add nothing and are not written out). Explicit run vectors, like the colour channels', and
+    one transposing reduction per group: the sums do not depend on how LLVM vectorises (its
+    auto-vectorised version of these loops, beside the explicit vectors of the geometry sums,
+    was left scalar)."""
     n_sem = probs.shape[1]
-    o1 = np.uint64(SLOT)
-    o2 = np.uint64(2 * SLOT)
-    o3 = np.uint64(3 * SLOT)
     col = N_GEOM_GRADS + N_BASE
+    zero = vfill(_vload_run(st, S_A * SLOT + q0), 0.0)
+    z8 = _to8(zero)
     for f in range(0, n_sem, 4):
         v0, v1, v2, v3 = _four_probs(probs, i, f)
-        base = np.uint64(f * SLOT) + b
-        s0 = zero
-        s1 = zero
-        s2 = zero
-        s3 = zero
-        for j in range(nq):
-            q = b + np.uint64(j)
-            p = base + np.uint64(j)
-            a = st[_at(S_A, q)]
-            at = a * st[_at(S_T, q)]
-            g0 = sem_grad[p]
-            g1 = sem_grad[p + o1]
-            g2 = sem_grad[p + o2]
-            g3 = sem_grad[p + o3]
-            h0 = sem[p]
-            h1 = sem[p + o1]
-            h2 = sem[p + o2]
-            h3 = sem[p + o3]
-            st[_at(S_D, q)] += (v0 - h0) * g0 + (v1 - h1) * g1 + (v2 - h2) * g2 + (v3 - h3) * g3
+        base = f * SLOT + q0
+        s0, s1, s2, s3 = zero, zero, zero, zero
+        for j in range(0, nq, RUN_LANES):
+            q = q0 + j
+            p = base + j
+            a = _vload_run(st, S_A * SLOT + q)
+            at = a * _vload_run(st, S_T * SLOT + q)
+            g0 = _vload_run(sem_grad, p)
+            g1 = _vload_run(sem_grad, p + SLOT)
+            g2 = _vload_run(sem_grad, p + 2 * SLOT)
+            g3 = _vload_run(sem_grad, p + 3 * SLOT)
+            h0 = _vload_run(sem, p)  # B_f, the blend behind the splat
+            h1 = _vload_run(sem, p + SLOT)
+            h2 = _vload_run(sem, p + 2 * SLOT)
+            h3 = _vload_run(sem, p + 3 * SLOT)
+            d0 = v0 - h0
+            d1 = v1 - h1
+            d2 = v2 - h2
+            d3 = v3 - h3
+            _add_into(st, S_D, q, d0 * g0 + d1 * g1 + d2 * g2 + d3 * g3)
             s0 += at * g0
             s1 += at * g1
             s2 += at * g2
             s3 += at * g3
-            sem[p] = h0 + a * (v0 - h0)
-            sem[p + o1] = h1 + a * (v1 - h1)
-            sem[p + o2] = h2 + a * (v2 - h2)
-            sem[p + o3] = h3 + a * (v3 - h3)
-        out[e, col + f] = s0
+            _vstore_run(sem, p, h0 + a * d0)
+            _vstore_run(sem, p + SLOT, h1 + a * d1)
+            _vstore_run(sem, p + 2 * SLOT, h2 + a * d2)
+            _vstore_run(sem, p + 3 * SLOT, h3 + a * d3)
+        r = vsum8(_to8(s0), _to8(s1), _to8(s2), _to8(s3), z8, z8, z8, z8)
+        out[e, col + f] = vget(r, 0)
         if f + 1 < n_sem:
-            out[e, col + f + 1] = s1
+            out[e, col + f + 1] = vget(r, 1)
         if f + 2 < n_sem:
-            out[e, col + f + 2] = s2
+            out[e, col + f + 2] = vget(r, 2)
         if f + 3 < n_sem:
-            out[e, col + f + 3] = s3
+            out[e, col + f + 3] = vget(r, 3)
 
 
-@njit(fastmath=_REASSOC, inline="always", **_OPTS)
+@njit(inline="always", **_OPTS)
 def _backward_geometry(st, q0, nq, u, v):  # pragma: no cover - compiled
-    """The geometry sums of :func:`_backward_splat` from its buffer slots (semantic case)."""
-    zero = st.dtype.type(0.0)
-    sx = zero
-    sy = zero
-    sd = zero
-    so = zero
-    b = np.uint64(q0)
-    for j in range(nq):
-        q = b + np.uint64(j)
-        c = (st[_at(S_D, q)] * st[_at(S_T, q)]
-             - st[_at(S_GRAD_TT, q)] * st[_at(S_INV, q)]) * st[_at(S_G, q)]
-        dx = st[_at(S_XQ, q)] - u
-        dy = st[_at(S_YQ, q)] - v
-        sx += c * dx
+    """The geometry sums of :func:`_backward_splat` (sum c dx, sum c dy, sum c d2, sum c, as
+    eight-lane partial sums) from its buffer slots, once the semantic loops have completed
+    dL/dalpha (semantic case), with the same explicit vectors and carried row offsets; the tile
+    loop reduces them with the colour sums in one transposing reduction. (An auto-vectorised
+    scalar loop here summed sum c in an order that differed between a freshly compiled kernel
+    and the same kernel loaded from Numba's cache: results 1e-7 apart between a first run and
+    the next.)"""
+    dx = _vload_run(st, S_XQ * SLOT) - u
+    dy = _vload_run(st, S_YQ * SLOT + q0) - v
+    zero = vfill(dx, 0.0)
+    sy, sd, so = zero, zero, zero
+    for j in range(0, nq, RUN_LANES):
+        q = q0 + j
+        c = (_vload_run(st, S_D * SLOT + q) * _vload_run(st, S_T * SLOT + q)
+             - _vload_run(st, S_GRAD_TT * SLOT + q) * _vload_run(st, S_INV * SLOT + q)) \
+            * _vload_run(st, S_G * SLOT + q)
         sy += c * dy
-        sd += c * (dx * dx + dy * dy)
+        sd += c * (dy * dy)
         so += c
-    return sx, sy, sd, so
+        dy = dy + ROWS_PER_VECTOR
+    sx = so * dx
+    sd = sd + so * (dx * dx)
+    return _to8(sx), _to8(sy), _to8(sd), _to8(so)
 
 
 @njit(inline="always", **_OPTS)
@@ -1186,18 +1190,20 @@ def backward_tiles(tab, probs, tile_start, entry_splat, entry_slot, tile_order, 
             v = tab[i, T_V] - foy
             o = tab[i, T_O]
             s = tab[i, T_S]
-            sx, sy, sd, so, s0, s1, s2, s3 = _backward_splat(
+            vx, vy, vd, vo, v0, v1, v2, v3 = _backward_splat(
                 st, q0, nq, u, v, s, tab[i, T_CUT2], o, alpha_max, alpha_min, tab.dtype.type(k),
                 tab[i, T_F0], tab[i, T_F0 + 1], tab[i, T_F0 + 2], tab[i, T_F0 + 3], keep)
             slot = np.uint64(entry_slot[e])
-            slot_grads[slot, N_GEOM_GRADS + 0] = s0
-            slot_grads[slot, N_GEOM_GRADS + 1] = s1
-            slot_grads[slot, N_GEOM_GRADS + 2] = s2
-            slot_grads[slot, N_GEOM_GRADS + 3] = s3
             if keep:
                 _backward_features(sem, sem_grad, st, q0, nq, probs, i, slot_grads, slot)
-                sx, sy, sd, so = _backward_geometry(st, q0, nq, u, v)
-            _geometry_grads(slot_grads, slot, sx, sy, sd, so, s, o, tab[i, T_R])
+                vx, vy, vd, vo = _backward_geometry(st, q0, nq, u, v)
+            r = vsum8(vx, vy, vd, vo, v0, v1, v2, v3)  # all eight sums in one reduction
+            slot_grads[slot, N_GEOM_GRADS + 0] = vget(r, 4)
+            slot_grads[slot, N_GEOM_GRADS + 1] = vget(r, 5)
+            slot_grads[slot, N_GEOM_GRADS + 2] = vget(r, 6)
+            slot_grads[slot, N_GEOM_GRADS + 3] = vget(r, 7)
+            _geometry_grads(slot_grads, slot, vget(r, 0), vget(r, 1), vget(r, 2), vget(r, 3), s,
+                            o, tab[i, T_R])
 
 
 @njit(parallel=True, **_OPTS)
