@@ -28,14 +28,17 @@ kept and updated as bg <- bg + alpha_i (sum_f f_i g_f - bg) (the running blend
 B_f <- alpha_i f_i + (1 - alpha_i) B_f, weighted by g), instead of one blend per channel.
 Entries that drew nothing in the forward pass are skipped.
 
-Vectorisation notes (checked with ``inspect_asm``): the semantic-channel loops, the projection
-and the boxes are left to LLVM's vectoriser. They index arrays with unsigned integers (a signed
-index costs a wrap-around select that stops the vectoriser; the other kernels index unsigned
-too, for the selects alone), loops that should vectorise are sequential functions called per
-chunk from a prange loop (a prange loop itself was not vectorised), ``error_model="numpy"``
-removes the division-by-zero exit, the reassociation flag lets sum reductions vectorise (a float
-max or an integer sum, which Numba widens to int64, would not), and every float scalar keeps the
-array dtype (an int - float32 expression is float64 in Numba and halves the vector width).
+Vectorisation notes (checked with ``inspect_asm``): the projection, the boxes and the softmax are
+left to LLVM's vectoriser; every loop over the pixels of a run (colour, depth and semantic
+channels, forward and backward) uses explicit vectors, and so does every sum over pixels: an
+auto-vectorised float reduction (the reassociation flag) once summed in a different order in a
+freshly compiled kernel and in the same kernel loaded from Numba's cache. The auto-vectorised
+loops index arrays with unsigned integers (a signed index costs a wrap-around select that stops
+the vectoriser; the other kernels index unsigned too, for the selects alone), loops that should
+vectorise are sequential functions called per chunk from a prange loop (a prange loop itself was
+not vectorised), ``error_model="numpy"`` removes the division-by-zero exit, and every float
+scalar keeps the array dtype (an int - float32 expression is float64 in Numba and halves the
+vector width).
 pip's Numba has no vector ``exp``:
 float32 kernels use a polynomial (on scalars and vectors alike), float64 kernels (for checking)
 ``math.exp``. The colour and depth channels are fused into the splat loops; semantic channels get
@@ -697,11 +700,6 @@ S_GRAD_TT = S_ACC + N_BASE  # backward: dL/dT_final * T_final
 S_GRAD = S_GRAD_TT + 1  # 4 slots: dL/d(colour, depth) of the pixel
 S_A, S_T, S_INV, S_G, S_D = range(S_GRAD + N_BASE, S_GRAD + N_BASE + 5)  # semantic case buffers
 N_BWD_SLOTS = S_D + 1
-
-
-@njit(fastmath=_REASSOC, inline="always", **_OPTS)
-def _at(slot, q):  # pragma: no cover - compiled
-    return np.uint64(slot * SLOT) + q
 
 
 _vload_run = vload16 if ROWS_PER_VECTOR == 2 else vload  # RUN_LANES consecutive values
