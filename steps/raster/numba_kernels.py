@@ -410,10 +410,9 @@ def _sum_chunk(slot_values, slot_stats, slot_splat, splat_start, i0, i1,
                out):  # pragma: no cover - compiled
     """out[i - i0] = the sum of splat i's slots (its entries, tile by tile, in that order) that
     reached a pixel (slot_stats[j, S_HITS] > 0; the others are never written and may hold
-    anything), 0 for
-    splats without any, for splats i0 .. i1 - 1. One flat pass over the chunk's slots
-    (``slot_splat`` names each slot's splat), not a loop per splat, whose short, irregular trip
-    counts would mispredict once or twice per splat."""
+    anything), 0 for splats without any, for splats i0 .. i1 - 1. One flat pass over the
+    chunk's slots (``slot_splat`` names each slot's splat), not a loop per splat, whose short,
+    irregular trip counts would mispredict once or twice per splat."""
     n_col = slot_values.shape[1]
     zero = out.dtype.type(0.0)
     a = np.uint64(i0)
