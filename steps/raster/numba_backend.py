@@ -2,7 +2,8 @@
 
 The whole render is one autograd function: the activations (exp, sigmoid, the class softmax),
 projection, culling, sorting, binning and compositing run in Numba, and so does the backward,
-down to the raw parameters (means, log radii, logit opacities, colours, semantic logits). The camera is not differentiated on this backend.
+down to the raw parameters (means, log radii, logit opacities, colours, semantic logits). The
+camera is not differentiated on this backend.
 """
 
 from __future__ import annotations
