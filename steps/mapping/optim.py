@@ -4,8 +4,9 @@ Each optimisation step renders one view: the rows it can see are gathered into s
 (one per parameter, :class:`steps.mapping.gaussians.RowLeaves`), differentiated, and only the rows
 that touched a pixel (``n_pixels > 0``) get an Adam update, with per-row step counts for the bias
 correction ("selective" / sparse Adam as in gsplat). Rows out of view keep their moments, so the
-cost of a step is proportional to the Gaussians in view, not to the map. Learning rates are per column (per parameter kind). On the CPU one fused Numba kernel
-does the update (rows are unique, so its parallel loop has no races); elsewhere PyTorch ops.
+cost of a step is proportional to the Gaussians in view, not to the map. Learning rates are per
+column (per parameter kind). On the CPU one fused Numba kernel does the update (rows are unique,
+so its parallel loop has no races); elsewhere PyTorch ops.
 """
 
 from __future__ import annotations
