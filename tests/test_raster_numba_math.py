@@ -4,6 +4,7 @@ import math
 
 import numpy as np
 import pytest
+import torch
 from numba import njit
 
 from steps.raster.numba_math import (EXP32_MAX, EXP32_MIN, act_exp, log_sigmoid, sigmoid,
@@ -82,7 +83,6 @@ def test_softmax_rows_against_float64(n_classes):
     np.testing.assert_allclose(got.sum(1), 1.0, atol=1e-6)
     probs64 = np.empty(logits.shape)
     softmax_rows(logits.astype(np.float64), 0, 5000, probs64)
-    torch = pytest.importorskip("torch")
     expected = torch.softmax(torch.from_numpy(logits.astype(np.float64)), 1).numpy()
     np.testing.assert_allclose(probs64, expected, rtol=1e-14, atol=1e-300)
 
