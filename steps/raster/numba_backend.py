@@ -217,8 +217,8 @@ class _NumbaRaster(torch.autograd.Function):
         hits = np.empty(n, np.int32)
         wsum = np.empty(n, np_dtype)
         drawn_radii = np.empty(n, np_dtype)
-        nk.sum_stats(slot_stats, plan.slot_splat, plan.splat_start, plan.radii2d,
-                     _threads(), hits, wsum, drawn_radii)
+        nk.sum_stats(slot_stats, plan.slot_splat, plan.splat_start, plan.radii2d, hits, wsum,
+                     drawn_radii)
         _lap("stats", t0)
         ctx.plan = plan
         ctx.arrays = (means_np, plan.opacities, plan.probs)

@@ -1204,16 +1204,15 @@ def backward_tiles(tab, probs, tile_start, entry_splat, entry_slot, tile_order, 
 
 
 @njit(parallel=True, **_OPTS)
-def sum_stats(slot_stats, slot_splat, splat_start, radii2d, n_chunks, hits, wsum,
+def sum_stats(slot_stats, slot_splat, splat_start, radii2d, hits, wsum,
               drawn_radii):  # pragma: no cover - compiled
     """Per-splat pixel count and weight sum (tile by tile), and radii2d where the splat drew
-    something (0 elsewhere); flat passes as in :func:`_sum_chunk`."""
+    something (0 elsewhere); one flat pass per chunk of PROJECT_CHUNK splats, as in
+    :func:`_sum_chunk`."""
     n = splat_start.shape[0] - 1
-    n_chunks = max(1, min(n_chunks, n))
-    chunk = (n + n_chunks - 1) // n_chunks
-    for c in prange(n_chunks):
-        i0 = min(n, c * chunk)
-        i1 = min(n, (c + 1) * chunk)
+    for c in prange((n + PROJECT_CHUNK - 1) // PROJECT_CHUNK):
+        i0 = c * PROJECT_CHUNK
+        i1 = min(n, (c + 1) * PROJECT_CHUNK)
         for i in range(i0, i1):
             hits[i] = 0
             wsum[i] = 0.0
