@@ -36,7 +36,6 @@ class _Plan:
     entry_slot: np.ndarray  # [E], position of each entry in splat-major order
     tile_order: np.ndarray  # [T]
     n_tiles_x: int
-    n_feat: int
     radii2d: np.ndarray  # [N] projected radii
     opacities: np.ndarray  # [N] sigmoid(logits), as the kernels computed them
 
@@ -142,7 +141,7 @@ def build_plan(means: np.ndarray, log_radii: np.ndarray, logits: np.ndarray, col
     tile_order = nk.interleaved_tiles(p.n_tiles_x * p.n_tiles_y, _threads())
     _lap("bin", t0)
     return _Plan(p.tab, p.probs, tile_start, entry_splat, splat_start, slot_splat, entry_slot,
-                 tile_order, p.n_tiles_x, nk.N_BASE + p.probs.shape[1], p.radii2d, p.opacities)
+                 tile_order, p.n_tiles_x, p.radii2d, p.opacities)
 
 
 def _vector(t: Tensor, dtype: torch.dtype) -> np.ndarray:
@@ -197,7 +196,7 @@ class _NumbaRaster(torch.autograd.Function):
                           height, settings)
         np_dtype = plan.tab.dtype
         dt = np_dtype.type
-        n_sem = plan.n_feat - nk.N_BASE
+        n_sem = plan.probs.shape[1]
         # Every pixel is written by its tile. Separate contiguous images: a loss reads them
         # without strides.
         out_colour = np.empty((height, width, 3), np_dtype)
@@ -221,7 +220,7 @@ class _NumbaRaster(torch.autograd.Function):
                      drawn_radii)
         _lap("stats", t0)
         ctx.plan = plan
-        ctx.arrays = (means_np, plan.opacities, plan.probs)
+        ctx.means = means_np
         ctx.cam = cam
         ctx.entry_hits = entry_hits
         ctx.slot_stats = slot_stats
@@ -244,21 +243,21 @@ class _NumbaRaster(torch.autograd.Function):
         out_trans, out_last = ctx.out
         np_dtype = plan.tab.dtype
         dt = np_dtype.type
-        n_sem = plan.n_feat - nk.N_BASE
+        n_sem = plan.probs.shape[1]
         gc = _grad_array(g_colour, (height, width, 3), np_dtype)
         gd = _grad_array(g_depth, (height, width), np_dtype)
         gs = _grad_array(g_silhouette, (height, width), np_dtype)  # dL/dT_final = -gs
         gsem = _grad_array(g_semantics, (height, width, n_sem), np_dtype)
         n_entries = plan.entry_splat.shape[0]
         # Only the slots of entries that reached a pixel are written (and summed).
-        slot_grads = np.empty((n_entries, nk.N_GEOM_GRADS + plan.n_feat), np_dtype)
+        slot_grads = np.empty((n_entries, nk.N_GEOM_GRADS + nk.N_BASE + n_sem), np_dtype)
         t0 = time.perf_counter()
         nk.backward_tiles(plan.tab, plan.probs, plan.tile_start, plan.entry_splat,
                           plan.entry_slot, plan.tile_order, width, height, plan.n_tiles_x,
                           dt(settings.alpha_max), dt(settings.alpha_min), out_trans, out_last,
                           ctx.entry_hits, gc, gd, gs, gsem, slot_grads)
         t0 = _lap("backward", t0)
-        means, opacities, probs = ctx.arrays
+        means, opacities, probs = ctx.means, plan.opacities, plan.probs
         g_means = np.empty_like(means)
         g_lr = np.empty_like(opacities)
         g_lo = np.empty_like(opacities)
