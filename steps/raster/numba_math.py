@@ -1,4 +1,4 @@
-"""The activations of the Numba projection: exp, sigmoid and log-sigmoid of scalars, vectorisable.
+"""Activations of the Numba projection (exp, sigmoid, log-sigmoid, class softmax), vectorisable.
 
 pip's Numba has no vector math library, so ``math.exp`` in a loop is one libm call per element
 and keeps LLVM from vectorising the loop. float32 therefore uses a polynomial with a branch-free
