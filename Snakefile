@@ -3,7 +3,7 @@
 # -> match tables -> navigation episodes -> metrics). See README.md for the results/ layout.
 import os
 
-from snakemake.utils import min_version, validate
+from snakemake.utils import min_version
 
 min_version("9.0")
 
@@ -11,17 +11,17 @@ min_version("9.0")
 configfile: os.path.join(workflow.basedir, "config", "config.yaml")
 
 
-# Our validator first: it fills defaults, checks every variant and names the offending key.
+# Validated once, here: the schema fills every default, checks every variant and names the
+# offending key. Jobs receive only the keys they read (steps/stages.py).
 from steps import config as cfg
 
 cfg.validate(config, source="Snakemake config")
-validate(config, os.path.join(workflow.basedir, "config", "schemas", "config.schema.yaml"))
 
 
 include: "rules/common.smk"
 include: "rules/world.smk"
 include: "rules/explore.smk"
-include: "rules/map.smk"
+include: "rules/mapping.smk"
 
 
 rule all:

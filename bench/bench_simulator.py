@@ -18,14 +18,14 @@ from pathlib import Path
 
 import numpy as np
 
-from steps.agents import make_agent
+from steps.agents import AgentContext, make_agent
 from steps.cli import add_config_arguments, resolve_config
 from steps.datasets.iin import read_split
 from steps.sim.factory import open_simulator
 from steps.sim.interface import Action, SensorParams, SimulatorParams
 from steps.sim.metrics import summarise
 from steps.sim.params import simulator_params
-from steps.sim.runner import run_episodes
+from steps.navigation.runner import run_episodes
 
 # A fixed walk: mostly forward with turns, so that frames change and some steps collide.
 PATTERN = [Action.MOVE_FORWARD] * 3 + [Action.TURN_LEFT] + [Action.MOVE_FORWARD] * 2 + [Action.TURN_RIGHT] * 2
@@ -69,7 +69,7 @@ def main(argv: list[str] | None = None) -> int:
         print(f"  {label:>10}: {rate:8.1f} steps/s ({1000 / rate:6.1f} ms/step)")
     start = time.perf_counter()
     metrics, _ = run_episodes(episodes, lambda e: open_simulator(params, e, args.scene_dir),
-                              lambda sim: make_agent("oracle", sim), progress=False)
+                              lambda sim: make_agent("oracle", {}, AgentContext(sim)), progress=False)
     seconds = time.perf_counter() - start
     means = summarise(metrics.to_dict("records"))
     print(f"oracle on {args.split} ({len(scenes)} scenes, {len(metrics)} episodes, {seconds:.1f} s): "

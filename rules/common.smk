@@ -1,5 +1,7 @@
-# Input functions and shared settings. Everything that computes lives in steps/.
+# Input functions and target lists. Everything that computes lives in steps/; where a stage's
+# artifacts live and which config keys its jobs read come from the stage graph (steps/stages.py).
 from steps import config as cfg
+from steps import stages
 
 
 wildcard_constraints:
@@ -12,19 +14,61 @@ WORLD = "results/world"
 SCENES = f"{WORLD}/scene_datasets/{config['world']['scene_dataset']}"
 EPISODES = f"{WORLD}/episodes"
 FIGURES = f"{WORLD}/figures"
+BUILTIN = config["simulator"]["backend"] == "builtin"
+EVAL_SPLIT = "val"
 
 
 def scene_names(split):
     return cfg.scene_names(config, split)
 
 
-def stage_json(stage, variant=cfg.BASE_VARIANT):
-    """The stage's config subset as JSON: a rule param, so a config change reruns the rule."""
-    return cfg.stage_config_json(config, variant, stage)
+def job_json(stage, variant=cfg.BASE_VARIANT):
+    """The keys a job of ``stage`` reads, as JSON: a rule param, so only their change reruns it."""
+    return stages.job_config_json(config, stage, variant)
+
+
+def variant_json(stage):
+    """:func:`job_json` of the job's ``{variant}`` wildcard (a param function)."""
+    return lambda wildcards: job_json(stage, wildcards.variant)
+
+
+def scene_index(wildcards):
+    return cfg.scene_index(config, wildcards.split, wildcards.scene)
+
+
+def episodes_per_scene(wildcards):
+    return config["world"]["splits"][wildcards.split]["episodes_per_scene"]
+
+
+def scene_file(split, scene, suffix):
+    return f"{SCENES}/{split}/{scene}/{scene}{suffix}"
 
 
 def get_split_episode_files(wildcards):
     return expand(f"{EPISODES}/{{split}}/content/{{scene}}.json.gz", split=wildcards.split, scene=scene_names(wildcards.split))
+
+
+def get_explore_inputs(wildcards):
+    """The episodes, plus the synthetic scene's mesh and grid with the built-in backend (habitat-sim
+    reads HM3D's files from ``simulator.habitat.scenes_dir``, which no rule makes)."""
+    inputs = {"content": f"{EPISODES}/{wildcards.split}/content/{wildcards.scene}.json.gz"}
+    if BUILTIN:
+        inputs["glb"] = scene_file(wildcards.split, wildcards.scene, ".glb")
+        inputs["navgrid"] = scene_file(wildcards.split, wildcards.scene, ".navgrid.npz")
+        inputs["semantic"] = scene_file(wildcards.split, wildcards.scene, ".semantic.txt")
+        inputs["metadata"] = scene_file(wildcards.split, wildcards.scene, ".scene.json")
+    return inputs
+
+
+def explore_scene_dir(wildcards):
+    if BUILTIN:
+        return os.path.dirname(scene_file(wildcards.split, wildcards.scene, ".glb"))
+    return config["simulator"]["habitat"]["scenes_dir"]
+
+
+def stage_path(stage, split, scene, variant, name):
+    """``results/<split>/<scene>/<stage variant>/<name>``: a variant's artifact of a per-scene stage."""
+    return f"results/{split}/{scene}/{stages.stage_variant(config, variant, stage)}/{name}"
 
 
 def world_targets(split):
@@ -35,28 +79,24 @@ def world_targets(split):
 
 
 def explore_targets(split):
-    return expand(
-        ["results/{split}/{scene}/observations.h5", "results/{split}/{scene}/exploration_stats.json"],
-        split=split,
-        scene=scene_names(split),
-    )
+    names = ["observations.h5", "exploration_stats.json"] + (["exploration_coverage.json"] if BUILTIN else [])
+    return [f"results/{split}/{scene}/{name}" for scene in scene_names(split) for name in names]
 
 
-def map_targets(split, variant=cfg.BASE_VARIANT):
-    return expand(
-        ["results/{split}/{scene}/{variant}/gaussians.pt", "results/{split}/{scene}/{variant}/map_quality.csv"],
-        split=split,
-        scene=scene_names(split),
-        variant=cfg.stage_variant(config, variant, "map"),
-    )
-
-
-EVAL_SPLIT = "val"
+def mapping_targets(split, variant=cfg.BASE_VARIANT):
+    return [
+        stage_path("mapping", split, scene, variant, name)
+        for scene in scene_names(split)
+        for name in ("gaussians.pt", "map_quality.csv")
+    ]
 
 
 def get_final_targets(wildcards):
-    """The furthest real targets of the pipeline: the world of every split, the val exploration and maps."""
-    targets = [t for split in config["world"]["splits"] for t in world_targets(split)]
+    """The furthest real targets of the pipeline: the world of every split, the val exploration,
+    and the val maps of every variant."""
+    targets = [t for split in config["world"]["splits"] for t in world_targets(split)] if BUILTIN else []
     if EVAL_SPLIT in config["world"]["splits"]:
-        targets += explore_targets(EVAL_SPLIT) + map_targets(EVAL_SPLIT)
+        targets += explore_targets(EVAL_SPLIT)
+        for variant in stages.variants(config):
+            targets += [t for t in mapping_targets(EVAL_SPLIT, variant) if t not in targets]
     return targets

@@ -1,18 +1,17 @@
-# Frontier exploration in the first episode of each scene -> the observation store.
+# Frontier exploration in the first episode of each scene -> the observation store; and, for
+# evaluation only, the ground-truth coverage of what it saw.
 
 
-rule explore_scene:
+rule explore:
     input:
-        content=f"{EPISODES}/{{split}}/content/{{scene}}.json.gz",
-        glb=f"{SCENES}/{{split}}/{{scene}}/{{scene}}.glb",
-        navgrid=f"{SCENES}/{{split}}/{{scene}}/{{scene}}.navgrid.npz",
+        unpack(get_explore_inputs),
     output:
         observations="results/{split}/{scene}/observations.h5",
         map=report("results/{split}/{scene}/exploration_map.png", category="Exploration", subcategory="{split}"),
         stats="results/{split}/{scene}/exploration_stats.json",
     params:
-        config_json=stage_json("explore"),
-        scene_dir=lambda wildcards, input: os.path.dirname(input.glb),
+        config_json=job_json("explore"),
+        scene_dir=explore_scene_dir,
     conda:
         "envs/gaussnav.yaml"
     log:
@@ -23,3 +22,21 @@ rule explore_scene:
         "python -m steps.explore --episodes {input.content} --split {wildcards.split} --scene {wildcards.scene} "
         "--scene-dir {params.scene_dir} --out {output.observations} --map-png {output.map} "
         "--stats {output.stats} --config-json {params.config_json:q} 2> {log}"
+
+
+rule explore_coverage:
+    input:
+        observations="results/{split}/{scene}/observations.h5",
+        glb=scene_file("{split}", "{scene}", ".glb"),
+        navgrid=scene_file("{split}", "{scene}", ".navgrid.npz"),
+    output:
+        "results/{split}/{scene}/exploration_coverage.json",
+    params:
+        config_json=job_json("explore_coverage"),
+    conda:
+        "envs/gaussnav.yaml"
+    log:
+        "logs/explore_coverage/{split}/{scene}.log",
+    shell:
+        "python -m steps.evaluation.coverage --observations {input.observations} --glb {input.glb} "
+        "--navgrid {input.navgrid} --out {output} --config-json {params.config_json:q} 2> {log}"

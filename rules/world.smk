@@ -1,51 +1,55 @@
 # The embedded world: synthetic HM3D-like scenes and IIN episodes in habitat's file layouts.
+# A scene job reads its own index and the scene settings, never the other scenes of its split.
 
 
-rule generate_scene:
+rule world_scene:
     output:
-        glb=f"{SCENES}/{{split}}/{{scene}}/{{scene}}.glb",
-        semantic=f"{SCENES}/{{split}}/{{scene}}/{{scene}}.semantic.txt",
-        navgrid=f"{SCENES}/{{split}}/{{scene}}/{{scene}}.navgrid.npz",
-        metadata=f"{SCENES}/{{split}}/{{scene}}/{{scene}}.scene.json",
+        glb=scene_file("{split}", "{scene}", ".glb"),
+        semantic=scene_file("{split}", "{scene}", ".semantic.txt"),
+        navgrid=scene_file("{split}", "{scene}", ".navgrid.npz"),
+        metadata=scene_file("{split}", "{scene}", ".scene.json"),
     params:
-        config_json=stage_json("world"),
+        config_json=job_json("world_scene"),
+        index=scene_index,
         out_dir=lambda wildcards, output: os.path.dirname(output.glb),
     conda:
         "envs/gaussnav.yaml"
     log:
-        "logs/world/{split}/{scene}.scene.log",
+        "logs/world_scene/{split}/{scene}.log",
     benchmark:
-        "benchmarks/world/{split}/{scene}.scene.tsv"
+        "benchmarks/world_scene/{split}/{scene}.tsv"
     shell:
-        "python -m steps.world scene --split {wildcards.split} --scene {wildcards.scene} "
+        "python -m steps.world scene --split {wildcards.split} --scene {wildcards.scene} --index {params.index} "
         "--out-dir {params.out_dir} --config-json {params.config_json:q} 2> {log}"
 
 
-rule generate_episodes:
+rule world_episodes:
     input:
-        glb=rules.generate_scene.output.glb,
-        navgrid=rules.generate_scene.output.navgrid,
-        metadata=rules.generate_scene.output.metadata,
+        glb=rules.world_scene.output.glb,
+        navgrid=rules.world_scene.output.navgrid,
+        metadata=rules.world_scene.output.metadata,
     output:
         content=f"{EPISODES}/{{split}}/content/{{scene}}.json.gz",
         topdown=report(f"{FIGURES}/{{split}}/{{scene}}.topdown.png", category="World", subcategory="{split}"),
         goals=report(f"{FIGURES}/{{split}}/{{scene}}.goals.png", category="World", subcategory="{split}"),
     params:
-        config_json=stage_json("world"),
+        config_json=job_json("world_episodes"),
+        index=scene_index,
+        episodes=episodes_per_scene,
         scene_dir=lambda wildcards, input: os.path.dirname(input.glb),
     conda:
         "envs/gaussnav.yaml"
     log:
-        "logs/world/{split}/{scene}.episodes.log",
+        "logs/world_episodes/{split}/{scene}.log",
     benchmark:
-        "benchmarks/world/{split}/{scene}.episodes.tsv"
+        "benchmarks/world_episodes/{split}/{scene}.tsv"
     shell:
-        "python -m steps.world episodes --split {wildcards.split} --scene {wildcards.scene} "
-        "--scene-dir {params.scene_dir} --out {output.content} --topdown {output.topdown} "
-        "--goal-sheet {output.goals} --config-json {params.config_json:q} 2> {log}"
+        "python -m steps.world episodes --split {wildcards.split} --scene {wildcards.scene} --index {params.index} "
+        "--episodes {params.episodes} --scene-dir {params.scene_dir} --out {output.content} "
+        "--topdown {output.topdown} --goal-sheet {output.goals} --config-json {params.config_json:q} 2> {log}"
 
 
-rule index_episodes:
+rule world_index:
     input:
         get_split_episode_files,
     output:
@@ -53,7 +57,7 @@ rule index_episodes:
     conda:
         "envs/gaussnav.yaml"
     log:
-        "logs/world/{split}/index.log",
+        "logs/world_index/{split}.log",
     shell:
         "python -m steps.world index --out {output} 2> {log}"
 

@@ -3,16 +3,20 @@
 One schema (``config/schemas/config.schema.yaml``) validates the config in Snakemake (``validate``)
 and in every stage run on its own. Errors name the offending key.
 
+The config is validated once, where it is loaded (the Snakefile, or a stage run on its own with
+``--configfile``); validation fills every default, so the schema is the one place defaults and
+ranges are written. A rule hands its job only the keys the job reads (``steps.stages``), as JSON
+that :func:`parse_config_json` checks against the schema without filling anything: a key the job
+did not receive is an error where it is read, never a silent default.
+
 Variants are named sets of overrides (``variants: {name: {section: {...}}}``) deep-merged over the
-base config. Each stage reads a fixed set of config sections (:data:`STAGE_SECTIONS`); a variant's
-artifact of a stage lives under the variant's name only when the variant changes one of the
-sections that stage reads (or one of its upstream stages'), and under ``default`` otherwise, so
-variants reuse every upstream artifact they do not change.
+base config; ``steps.stages`` decides where a variant's artifacts live.
 """
 
 from __future__ import annotations
 
 import copy
+import functools
 import hashlib
 import json
 from pathlib import Path
@@ -25,20 +29,13 @@ SCHEMA_PATH = REPO_ROOT / "config" / "schemas" / "config.schema.yaml"
 DEFAULT_CONFIG_PATH = REPO_ROOT / "config" / "config.yaml"
 BASE_VARIANT = "default"
 
-# Config sections each stage reads, in pipeline order. A stage's artifacts depend on its own
-# sections and on those of every stage before it.
-STAGE_SECTIONS: dict[str, tuple[str, ...]] = {
-    "world": ("seed", "world", "agent"),
-    "explore": ("simulator", "explore"),
-    "map": ("mapping",),
-}
-STAGE_ORDER = tuple(STAGE_SECTIONS)
 
 
 class ConfigError(ValueError):
     """A config that does not match the schema; the message names the key."""
 
 
+@functools.lru_cache(maxsize=1)
 def _schema() -> dict:
     with open(SCHEMA_PATH) as f:
         return yaml.safe_load(f)
@@ -116,44 +113,28 @@ def variant_config(config: dict, variant: str) -> dict:
     return merge(base, config["variants"][variant])
 
 
-def stage_sections(stage: str) -> tuple[str, ...]:
-    """Sections read by ``stage`` and every stage upstream of it."""
-    if stage not in STAGE_SECTIONS:
-        raise KeyError(f"unknown stage '{stage}'; stages are {STAGE_ORDER}")
-    sections: list[str] = []
-    for name in STAGE_ORDER[: STAGE_ORDER.index(stage) + 1]:
-        sections += [s for s in STAGE_SECTIONS[name] if s not in sections]
-    return tuple(sections)
-
-
-def stage_config(config: dict, variant: str, stage: str) -> dict:
-    """The part of a variant's effective config that ``stage`` (with its upstream) depends on."""
-    effective = variant_config(config, variant)
-    return {s: effective[s] for s in stage_sections(stage) if s in effective}
-
-
-def stage_variant(config: dict, variant: str, stage: str) -> str:
-    """Where a variant's artifact of ``stage`` lives: its own name, or ``default`` if unchanged."""
-    if variant == BASE_VARIANT:
-        return BASE_VARIANT
-    same = stage_config(config, variant, stage) == stage_config(config, BASE_VARIANT, stage)
-    return BASE_VARIANT if same else variant
-
-
-def stage_config_json(config: dict, variant: str, stage: str) -> str:
-    """Canonical JSON of :func:`stage_config`, passed to a stage's command line by its rule."""
-    return json.dumps(stage_config(config, variant, stage), sort_keys=True, separators=(",", ":"))
-
-
 def parse_config_json(text: str) -> dict:
-    """Inverse of :func:`stage_config_json` for a stage's command line; validates and fills defaults."""
+    """A job's config from ``--config-json`` (``steps.stages.job_config_json``): parsed and checked
+    against the schema (types, ranges, unknown keys), with nothing filled in."""
     try:
         config = json.loads(text)
     except json.JSONDecodeError as error:
         raise ConfigError(f"--config-json is not valid JSON: {error}") from error
     if not isinstance(config, dict):
         raise ConfigError("--config-json must be a JSON object")
-    return validate(config, source="--config-json")
+    return check(config, source="--config-json")
+
+
+def check(config: dict, source: str = "config") -> dict:
+    """Check ``config`` against the schema (types, ranges, unknown keys) without filling defaults;
+    absent sections are allowed. Returns it; raises ConfigError naming the key."""
+    import jsonschema
+
+    errors = sorted(jsonschema.Draft202012Validator(_schema()).iter_errors(config), key=lambda e: list(e.absolute_path))
+    if errors:
+        lines = [f"{source}: key '{_key_path(e)}': {e.message}" for e in errors[:10]]
+        raise ConfigError("invalid config:\n  " + "\n  ".join(lines))
+    return config
 
 
 # ----------------------------------------------------------------------------- derived names

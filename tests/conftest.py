@@ -71,12 +71,37 @@ def tiny_world(tmp_path_factory, tiny_config) -> TinyWorld:
 
 @pytest.fixture(scope="session")
 def tiny_exploration(tiny_world) -> Path:
-    """The tiny world's exploration results folder (observations.h5, exploration map and stats),
-    built by the workflow once per session."""
+    """The tiny world's exploration results folder (observations.h5, exploration map, stats and
+    ground-truth coverage), built by the workflow once per session."""
     target = f"results/{tiny_world.split}/{tiny_world.scene}"
-    snakemake(tiny_world.root, f"{target}/observations.h5", "--cores", "2", "--configfile",
-              str(TINY_CONFIG))
+    snakemake(tiny_world.root, f"{target}/observations.h5", f"{target}/exploration_coverage.json", "--cores", "2",
+              "--configfile", str(TINY_CONFIG))
     return tiny_world.root / target
+
+
+@pytest.fixture(scope="session")
+def tiny_map_rule(tiny_exploration, tiny_world) -> Path:
+    """The tiny world's default Semantic Gaussian map folder, built by the workflow's mapping rule
+    (config/tiny.yaml's mapping block keeps it to about half a minute)."""
+    target = f"results/{tiny_world.split}/{tiny_world.scene}/default"
+    snakemake(tiny_world.root, f"{target}/gaussians.pt", "--cores", "2", "--configfile", str(TINY_CONFIG))
+    return tiny_world.root / target
+
+
+def planned_jobs(output: str) -> dict[str, int]:
+    """``rule -> count`` from the (first) "Job stats" table of a Snakemake dry run (``total`` left out)."""
+    counts: dict[str, int] = {}
+    lines = output.splitlines()
+    for i, line in enumerate(lines):
+        if line.strip() == "Job stats:":
+            for row in lines[i + 3:]:
+                parts = row.split()
+                if len(parts) != 2 or not parts[1].isdigit():
+                    break
+                if parts[0] != "total":
+                    counts[parts[0]] = int(parts[1])
+            break  # a dry run prints the table twice
+    return counts
 
 
 def gradcheck_rasterizer(backend: str, n_classes: int) -> bool:

@@ -2,11 +2,12 @@
 
 from __future__ import annotations
 
-import copy
 
 import pytest
+import yaml
 
 from steps import config as cfg
+from steps import stages
 
 
 def test_default_config_validates_and_fills_defaults():
@@ -50,29 +51,49 @@ def test_variant_overrides_are_validated():
 
 def test_stage_variant_reuses_unchanged_upstream(monkeypatch):
     # A downstream stage reading its own section, as the later stages will.
-    monkeypatch.setattr(cfg, "STAGE_SECTIONS", {**cfg.STAGE_SECTIONS, "match": ("match",)})
-    monkeypatch.setattr(cfg, "STAGE_ORDER", tuple(cfg.STAGE_SECTIONS))
+    monkeypatch.setitem(stages.STAGES, "match", stages.Stage("match", ("match",), ("mapping",)))
     base = cfg.load()
     base["match"] = {"matcher": "lightglue"}
-    base["variants"] = {"sift": {"match": {"matcher": "sift"}}, "same": {"match": {"matcher": "lightglue"}}}
-    assert cfg.stage_variant(base, "sift", "world") == cfg.BASE_VARIANT  # upstream artifacts reused
-    assert cfg.stage_variant(base, "sift", "explore") == cfg.BASE_VARIANT
-    assert cfg.stage_variant(base, "sift", "match") == "sift"
-    assert cfg.stage_variant(base, "same", "match") == cfg.BASE_VARIANT  # no actual change
+    base["variants"] = {"sift": {"match": {"matcher": "sift"}}, "same": {"match": {"matcher": "lightglue"}},
+                        "fast": {"mapping": {"iterations": 5}}}
+    assert stages.stage_variant(base, "sift", "world_scene") == cfg.BASE_VARIANT  # upstream artifacts reused
+    assert stages.stage_variant(base, "sift", "explore") == cfg.BASE_VARIANT
+    assert stages.stage_variant(base, "sift", "mapping") == cfg.BASE_VARIANT
+    assert stages.stage_variant(base, "sift", "match") == "sift"
+    assert stages.stage_variant(base, "same", "match") == cfg.BASE_VARIANT  # no actual change
+    assert stages.stage_variant(base, "fast", "mapping") == "fast"
+    assert stages.stage_variant(base, "fast", "match") == "fast"  # an upstream stage changed
     assert cfg.variant_config(base, "sift")["match"]["matcher"] == "sift"
-    assert "sift" not in cfg.stage_config_json(base, "sift", "explore")
+    assert "sift" not in stages.job_config_json(base, "explore", "sift")
     with pytest.raises(cfg.ConfigError, match="unknown variant"):
         cfg.variant_config(base, "nope")
 
 
-def test_stage_config_json_round_trips():
+def test_jobs_receive_only_the_keys_they_read():
     base = cfg.load()
-    text = cfg.stage_config_json(base, cfg.BASE_VARIANT, "explore")
+    scene_job = stages.job_config(base, "world_scene")
+    assert set(scene_job) == {"seed", "agent", "world"}
+    assert set(scene_job["world"]) == {"scene_dataset", "scene", "navgrid"}  # no splits, no episode settings
+    assert set(stages.job_config(base, "mapping")) == {"seed", "mapping"}
+    assert set(stages.job_config(base, "explore")) == {"agent", "simulator", "explore"}
+    assert stages.upstream_closure("mapping") == ("world_scene", "world_episodes", "explore", "mapping")
+    shared = {name for name, s in stages.STAGES.items() if s.shared}
+    forbidden = set(yaml.safe_load(cfg.SCHEMA_PATH.read_text())["properties"]["variants"]["additionalProperties"]
+                    ["propertyNames"]["not"]["enum"])
+    for name in shared:  # variants may not change what shared stages read
+        assert {path.split(".")[0] for path in stages.STAGES[name].reads} <= forbidden, name
+
+
+def test_job_config_json_round_trips():
+    base = cfg.load()
+    text = stages.job_config_json(base, "explore")
     parsed = cfg.parse_config_json(text)
-    for section in cfg.stage_sections("explore"):
-        assert parsed[section] == base[section]
+    assert parsed == stages.job_config(base, "explore")
+    assert "mapping" not in parsed  # nothing is filled in
     with pytest.raises(cfg.ConfigError, match="not valid JSON"):
         cfg.parse_config_json("{nope")
+    with pytest.raises(cfg.ConfigError, match="explore.max_steps"):
+        cfg.parse_config_json('{"explore": {"max_steps": "many"}}')
 
 
 def test_scene_names_are_hm3d_like_and_deterministic():

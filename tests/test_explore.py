@@ -9,12 +9,13 @@ import h5py
 import numpy as np
 import pytest
 
-from steps.explore.mapping import back_project
+from steps.explore.occupancy import back_project
 from steps.explore.run import FrameSelector, KeepParams
 from steps.explore.store import Frame, ObservationFileError, ObservationReader, ObservationWriter
 from steps.geometry import intrinsics, pose_matrix, quat_from_yaw
 from steps.planning.fmm import action_towards, distance_field, select_waypoint
-from steps.render.gl import MeshObject, MeshRenderer
+from steps.sim.interface import SemanticObject
+from steps.world.render import MeshObject, MeshRenderer
 from steps.world.mesh import box
 from steps.world.navgrid import NavGrid
 
@@ -28,8 +29,14 @@ def _frames(n: int, h: int = 12, w: int = 10) -> list[Frame]:
             for i in range(n)]
 
 
+OBJECTS = {3: SemanticObject(3, "chair", np.array([1.0, 0.5, 2.0]), np.array([0.5, 1.0, 0.5])),
+           7: SemanticObject(7, "wall", np.zeros(3), np.array([4.0, 2.6, 0.1]))}
+
+
 def _writer(path, h=12, w=10):
-    return ObservationWriter(path, w, h, 42.0, intrinsics(w, h, 42.0), {"scene": "S", "config": {"a": 1}})
+    writer = ObservationWriter(path, w, h, 42.0, intrinsics(w, h, 42.0), {"scene": "S", "config": {"a": 1}})
+    writer.set_semantic_objects(OBJECTS)
+    return writer
 
 
 def test_store_round_trips(tmp_path):
@@ -48,6 +55,9 @@ def test_store_round_trips(tmp_path):
             np.testing.assert_array_equal(a.semantic, b.semantic)
             np.testing.assert_array_equal(a.c2w, b.c2w)
             assert a.step == b.step
+        assert reader.semantic_categories() == {3: "chair", 7: "wall"}
+        centre, size = reader.true_object_boxes()[3]
+        np.testing.assert_array_equal(centre, [1.0, 0.5, 2.0]) and np.testing.assert_array_equal(size, [0.5, 1.0, 0.5])
     with h5py.File(path) as f:
         assert f["frames/rgb"].compression == "gzip" and f["frames/rgb"].chunks[0] == 1
 
@@ -144,7 +154,8 @@ def test_frame_selection_modes():
 def test_exploration_covers_the_tiny_world(tiny_exploration, tiny_world):
     stats = json.loads((tiny_exploration / "exploration_stats.json").read_text())
     assert stats["finished_reason"] == "no reachable frontier"
-    assert stats["coverage_navigable"] >= 0.90
+    coverage = json.loads((tiny_exploration / "exploration_coverage.json").read_text())
+    assert coverage["coverage_navigable"] >= 0.90 and coverage["frames"] == stats["frames_kept"]
     assert stats["collisions"] <= 10
     assert 0 < stats["frames_kept"] <= stats["steps"] + 1
     with ObservationReader(tiny_exploration / "observations.h5") as reader:

@@ -8,20 +8,15 @@ import numpy as np
 import pytest
 import torch
 
-from steps.mapping.params import MaskRCNNParams, NoiseParams, SegmentationParams
+from steps import config as cfg
+from steps.mapping.params import mapping_params
 from steps.mapping.segmentation import (CLASSES, COCO_TO_GOAL, MaskRCNNSegmenter, NoisySegmenter, build_maskrcnn,
                                         coco_categories, coco_class_map, degrade, detections_to_labels,
                                         gt_labels, instance_class_table, make_segmenter)
-from steps.world.furniture import GOAL_CATEGORIES
+from steps.datasets.iin import GOAL_CATEGORIES
 
-METADATA = {"objects": [
-    {"object_id": 1, "category": "floor"},
-    {"object_id": 2, "category": "wall"},
-    {"object_id": 5, "category": "chair"},
-    {"object_id": 6, "category": "sofa"},
-    {"object_id": 9, "category": "tv_monitor"},
-    {"object_id": 11, "category": "chair"},
-]}
+SEGMENTATION = mapping_params(cfg.validate({})).segmentation  # the schema's defaults
+CATEGORIES = {1: "floor", 2: "wall", 5: "chair", 6: "sofa", 9: "tv_monitor", 11: "chair"}  # the semantic sensor's id -> category table
 
 
 def _instances(h=60, w=80) -> np.ndarray:
@@ -40,7 +35,7 @@ def test_classes_are_background_then_the_goal_categories():
 
 
 def test_gt_labels_map_instances_to_goal_classes():
-    table = instance_class_table(METADATA)
+    table = instance_class_table(CATEGORIES)
     labels = gt_labels(_instances(), table)
     assert labels[20, 20] == 1 and labels[30, 50] == 2 and labels[5, 65] == 6 and labels[55, 5] == 1
     assert labels[0, 0] == 0 and labels[59, 30] == 0  # wall, floor -> background
@@ -49,7 +44,7 @@ def test_gt_labels_map_instances_to_goal_classes():
 
 
 def test_noisy_source_is_seeded_per_frame():
-    seg = NoisySegmenter(METADATA, NoiseParams(), seed=3)
+    seg = NoisySegmenter(CATEGORIES, SEGMENTATION.noise, seed=3)
     ids = _instances()
     a, b = seg(None, ids, 4), seg(None, ids, 4)
     assert np.array_equal(a, b)
@@ -61,10 +56,10 @@ def test_noisy_source_is_seeded_per_frame():
 
 def test_noise_model_components():
     ids = _instances()
-    table = instance_class_table(METADATA)
+    table = instance_class_table(CATEGORIES)
     clean = gt_labels(ids, table)
     rng = lambda: np.random.default_rng(0)  # noqa: E731
-    quiet = NoiseParams(boundary_px=0, miss_rate=0.0, spurious_rate=0.0, confusion_rate=0.0)
+    quiet = dataclasses.replace(SEGMENTATION.noise, boundary_px=0, miss_rate=0.0, spurious_rate=0.0, confusion_rate=0.0)
     assert np.array_equal(degrade(ids, table, quiet, rng()), clean)
     missed = degrade(ids, table, dataclasses.replace(quiet, miss_rate=1.0), rng())
     assert not missed.any()
@@ -103,15 +98,15 @@ def test_detections_paint_by_score():
 
 
 def test_maskrcnn_plumbing_with_random_weights(tmp_path):
-    params = MaskRCNNParams(weights=str(tmp_path / "missing.pth"), min_size=64, max_size=96, device="cpu")
+    params = dataclasses.replace(SEGMENTATION.maskrcnn, weights=str(tmp_path / "missing.pth"), min_size=64, max_size=96, device="cpu")
     with pytest.raises(FileNotFoundError, match="missing.pth.*does not exist"):
-        make_segmenter(SegmentationParams(source="maskrcnn", maskrcnn=params), METADATA, 0)
+        make_segmenter(dataclasses.replace(SEGMENTATION, source="maskrcnn", maskrcnn=params), CATEGORIES, 0)
     torch.manual_seed(0)
     model = build_maskrcnn(params, load_weights=False)  # weights=None, weights_backbone=None: no download
     path = tmp_path / "maskrcnn.pth"
     torch.save(model.state_dict(), path)
     params = dataclasses.replace(params, weights=str(path), score_threshold=0.0)
-    seg = make_segmenter(SegmentationParams(source="maskrcnn", maskrcnn=params), METADATA, 0)
+    seg = make_segmenter(dataclasses.replace(SEGMENTATION, source="maskrcnn", maskrcnn=params), CATEGORIES, 0)
     assert isinstance(seg, MaskRCNNSegmenter)
     rgb = np.random.default_rng(0).integers(0, 256, (64, 48, 3), dtype=np.uint8)
     labels = seg(rgb, np.zeros((64, 48), np.int32), 0)

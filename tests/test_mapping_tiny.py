@@ -11,14 +11,13 @@ import torch
 from steps.mapping.checkpoint import load_checkpoint
 from steps.mapping.construct import View
 from steps.mapping.frames import load_frames
-from steps.mapping.params import SegmentationParams, mapping_params
+from steps import config as cfg
+from steps.mapping.params import mapping_params
 from steps.mapping.ply import read_ply
 from steps.mapping.quality import read_table, render_frame
 from steps.mapping.run import Outputs, build_map
 from steps.mapping.segmentation import CLASSES, GTSegmenter
 from steps.raster import RasterSettings
-from steps.world.files import load_metadata
-from tests.conftest import TINY_CONFIG, snakemake
 
 # Small enough for the test budget (60 x 80 pixels, few steps); the thresholds below hold with margin.
 TEST_MAPPING = {"downsample": 8, "iterations": 20, "first_iterations": 40, "final_iterations": 200,
@@ -29,10 +28,10 @@ TEST_MAPPING = {"downsample": 8, "iterations": 20, "first_iterations": 40, "fina
 @pytest.fixture(scope="module")
 def tiny_map(tiny_exploration, tiny_world, tmp_path_factory):
     out = tmp_path_factory.mktemp("tiny_map")
-    params = mapping_params({"mapping": TEST_MAPPING})
+    params = mapping_params(cfg.validate({"mapping": TEST_MAPPING}))
     outputs = Outputs(out / "gaussians.pt", out / "gaussians.ply", out / "map_quality.csv",
                       out / "map_quality.png", out / "map_stats.json")
-    stats = build_map(tiny_exploration / "observations.h5", tiny_world.scene_paths.scene_json,
+    stats = build_map(tiny_exploration / "observations.h5",
                       params, outputs,
                       stage_config={"mapping": TEST_MAPPING}, master_seed=tiny_world.config["seed"],
                       progress=False)
@@ -73,8 +72,8 @@ def test_checkpoint_renders_without_the_construction_state(tiny_map, tiny_explor
     view = View(torch.tensor(cam["intrinsics"]), cam["width"], cam["height"])
     from steps.explore.store import ObservationReader
 
-    gt = GTSegmenter(load_metadata(tiny_world.scene_paths.scene_json))
     with ObservationReader(tiny_exploration / "observations.h5") as reader:
+        gt = GTSegmenter(reader.semantic_categories())
         index = loaded.meta["frames"]["keyframes"][len(loaded.meta["frames"]["keyframes"]) // 2]
         frame = load_frames(reader, [index], cam["downsample"], gt, gt, torch.device("cpu"))[index]
     render = render_frame(loaded.to_map().data, frame, view, RasterSettings(near=params.near))
@@ -88,23 +87,19 @@ def test_noisy_labels_still_render_mostly_right(tiny_exploration, tiny_world, tm
     """The noisy source fits too; rendered labels vs the ground truth stay well above chance."""
     overrides = {**TEST_MAPPING, "max_frames": 12, "final_iterations": 20, "eval_train_frames": 4,
                  "segmentation": {"source": "noisy"}}
-    params = mapping_params({"mapping": overrides})
-    assert params.segmentation == SegmentationParams(source="noisy")
+    params = mapping_params(cfg.validate({"mapping": overrides}))
+    assert params.segmentation.source == "noisy"
     out = Outputs(tmp_path / "g.pt", quality_csv=tmp_path / "q.csv")
-    stats = build_map(tiny_exploration / "observations.h5", tiny_world.scene_paths.scene_json,
+    stats = build_map(tiny_exploration / "observations.h5",
                       params, out,
                       master_seed=tiny_world.config["seed"], progress=False)
     assert stats["train"]["semantic_accuracy"] > 0.9
     assert stats["train"]["label_agreement"] < 1.0 or stats["train"]["semantic_accuracy"] == 1.0
 
 
-def test_snakemake_rule_builds_the_map(tiny_exploration, tiny_world):
-    """The rule of rules/map.smk, on its own: checkpoint, PLY, table, figure, log and benchmark
-    (config/tiny.yaml's mapping block keeps it to about half a minute)."""
+def test_snakemake_rule_builds_the_map(tiny_map_rule, tiny_world):
+    """The rule of rules/mapping.smk, on its own: checkpoint, PLY, table, figure, log and benchmark."""
     root = tiny_world.root
-    target = f"results/{tiny_world.split}/{tiny_world.scene}/default/gaussians.pt"
-    snakemake(root, target, "--cores", "2", "--configfile", str(TINY_CONFIG))
-    base = root / f"results/{tiny_world.split}/{tiny_world.scene}/default"
     for name in ("gaussians.pt", "gaussians.ply", "map_quality.csv", "map_quality.png", "map_stats.json"):
-        assert (base / name).stat().st_size > 0
-    assert list((root / "benchmarks/map").rglob("*.tsv")) and list((root / "logs/map").rglob("*.log"))
+        assert (tiny_map_rule / name).stat().st_size > 0
+    assert list((root / "benchmarks/mapping").rglob("*.tsv")) and list((root / "logs/mapping").rglob("*.log"))

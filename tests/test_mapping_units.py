@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import math
 
@@ -19,7 +20,9 @@ from steps.mapping.frames import block_centre, block_mean, prepare_frame, split_
 from steps.mapping.gaussians import GaussianMap, RowLeaves, pixels_to_gaussians, render_rows
 from steps.mapping.losses import psnr, semantic_cross_entropy, ssim_map
 from steps.mapping.optim import SelectiveAdam
-from steps.mapping.params import MappingParams, mapping_params
+from steps import config as cfg
+from steps.mapping.params import mapping_params
+from steps.params import ParamsError
 from steps.mapping.ply import PROPERTIES, SH_C0, read_ply, write_ply
 from steps.raster import RasterSettings
 
@@ -50,15 +53,24 @@ def _map_of(frame, k, mask, opacity=0.99):
 
 # ----------------------------------------------------------------------------- params
 
+DEFAULTS = mapping_params(cfg.validate({}))  # the schema's defaults
+
+
 def test_params_defaults_and_overrides():
-    p = mapping_params({})
-    assert p == MappingParams()
-    p = mapping_params({"mapping": {"iterations": 5, "lr": {"means": 1}, "segmentation": {"source": "noisy"}}})
-    assert p.iterations == 5 and p.lr.means == 1.0 and p.segmentation.source == "noisy"
-    with pytest.raises(ValueError, match="mapping.lr.bogus"):
-        mapping_params({"mapping": {"lr": {"bogus": 1}}})
-    with pytest.raises(ValueError, match="window_size"):
-        mapping_params({"mapping": {"window_size": 0}})
+    assert DEFAULTS == mapping_params(cfg.load())  # config/config.yaml repeats the schema's defaults
+    p = mapping_params(cfg.validate({"mapping": {"iterations": 5, "lr": {"means": 1}, "segmentation": {"source": "noisy"}}}))
+    assert p.iterations == 5 and p.lr.means == 1.0 and isinstance(p.lr.means, float) and p.segmentation.source == "noisy"
+    assert p.segmentation.noise == DEFAULTS.segmentation.noise and isinstance(p.segmentation.noise.spurious_size, tuple)
+    # Ranges and unknown keys are the schema's to check, once, where the config is validated.
+    with pytest.raises(cfg.ConfigError, match="mapping.lr"):
+        cfg.validate({"mapping": {"lr": {"bogus": 1}}})
+    with pytest.raises(cfg.ConfigError, match="window_size"):
+        cfg.validate({"mapping": {"window_size": 0}})
+    # The builder still names a key the dataclass does not know, or one a section lacks.
+    with pytest.raises(ParamsError, match="mapping.lr.bogus"):
+        mapping_params({"mapping": {**cfg.validate({})["mapping"], "lr": {"bogus": 1}}})
+    with pytest.raises(ParamsError, match="mapping.iterations"):
+        mapping_params({"mapping": {k: v for k, v in cfg.validate({})["mapping"].items() if k != "iterations"}})
 
 
 # ----------------------------------------------------------------------------- frames
@@ -154,7 +166,7 @@ def test_densification_adds_gaussians_only_where_the_map_misses():
     settings = RasterSettings()
     with torch.no_grad():
         out = render_rows(gmap.data, View(k, 24, 32).camera(frame), settings, semantics=False)
-    p = MappingParams().densify
+    p = DEFAULTS.densify
     expected = densify_mask(out.silhouette, out.depth, frame.depth, frame.valid, p.silhouette_threshold,
                             p.depth_error_factor, p.depth_error_cap)
     result = densify(gmap, frame, k, 24, 32, p, settings)
@@ -169,7 +181,7 @@ def test_densification_adds_gaussians_only_where_the_map_misses():
     assert expected[rows, cols].all()  # every new Gaussian sits on a mask pixel
     assert (gmap.frame_index[n0:] == frame.index).all()
     # a fully explained frame adds nothing
-    assert densify(gmap, frame, k, 24, 32, MappingParams().densify, settings).added == 0
+    assert densify(gmap, frame, k, 24, 32, DEFAULTS.densify, settings).added == 0
 
 
 def test_densification_of_an_empty_map_covers_valid_depth():
@@ -177,7 +189,7 @@ def test_densification_of_an_empty_map_covers_valid_depth():
     frame.valid[:5] = False
     frame.depth[:5] = 0
     gmap = GaussianMap.empty(C)
-    result = densify(gmap, frame, k, 24, 32, MappingParams().densify, RasterSettings())
+    result = densify(gmap, frame, k, 24, 32, DEFAULTS.densify, RasterSettings())
     assert result.added == int(frame.valid.sum()) == 27 * 24
 
 
@@ -255,14 +267,14 @@ def test_rows_in_view_is_a_superset_of_the_drawn():
 
 def test_exploding_or_nan_loss_stops_with_a_clear_error():
     frame, k = _plane_frame()
-    params = MappingParams(max_loss=1e-9)
+    params = dataclasses.replace(DEFAULTS, max_loss=1e-9)
     mapper = Mapper(View(k, 24, 32), params, C, 0, torch.device("cpu"))
     mapper.gmap = _map_of(frame, k, torch.ones(32, 24, dtype=torch.bool))
     mapper.opt.resize(len(mapper.gmap))
     rows = mapper.visible(frame)
     with pytest.raises(MappingDivergedError, match="mapping.max_loss"):
         mapper.step(frame, rows, "test")
-    mapper.params = MappingParams()
+    mapper.params = DEFAULTS
     mapper.gmap.data[0, 3] = float("nan")
     with pytest.raises(MappingDivergedError, match="No checkpoint was written"):
         mapper.step(frame, rows, "test")
@@ -329,6 +341,7 @@ def _synthetic_store(path, n=6, w=48, h=64):
     """Frames of a box room seen from its centre while turning: depth to the walls of a 4 m box."""
     k = intrinsics(w, h, 60.0)
     with ObservationWriter(path, w, h, 60.0, k, {"scene": "S", "split": "val", "depth_min": 0.5, "depth_max": 5.0}) as wr:
+        wr.set_semantic_objects({})
         rng = np.random.default_rng(0)
         for i in range(n):
             c2w = pose_matrix(np.array([0.0, 1.3, 0.0]), quat_from_yaw(0.3 * i))
@@ -379,14 +392,3 @@ def test_the_same_code_runs_on_cuda(tmp_path):
     loaded = load_checkpoint(tmp_path / "g.pt")
     assert loaded.meta["stats"]["device"].startswith("cuda") and len(loaded) > 0
 
-
-def test_config_section_matches_the_dataclass_defaults():
-    """The schema's defaults and config/config.yaml's mapping block agree with MappingParams."""
-    import yaml
-
-    from steps import config as cfg
-
-    assert "mapping" in yaml.safe_load(cfg.SCHEMA_PATH.read_text())["properties"]
-    assert mapping_params(cfg.validate({})) == MappingParams()
-    assert "mapping" in yaml.safe_load(cfg.DEFAULT_CONFIG_PATH.read_text())
-    assert mapping_params(cfg.load()) == MappingParams()

@@ -105,15 +105,17 @@ def test_mismatched_lengths_are_rejected():
 
 
 def test_documented_simulator_config_block_is_the_default():
-    """docs/simulator.md's YAML block and the dataclass defaults agree."""
+    """docs/simulator.md's YAML block and the schema's defaults agree."""
     import re
     from pathlib import Path
 
     import yaml
 
-    from steps.sim.interface import SimulatorParams
+    from steps import config as cfg
     from steps.sim.params import simulator_params
 
     text = (Path(__file__).resolve().parents[1] / "docs" / "simulator.md").read_text()
     block = re.search(r"```yaml\n(simulator:.*?)```", text, re.S).group(1)
-    assert simulator_params(yaml.safe_load(block)) == SimulatorParams()
+    documented = yaml.safe_load(block)
+    assert documented["simulator"] == cfg.validate({})["simulator"]
+    assert simulator_params(cfg.validate(documented)) == simulator_params(cfg.validate({}))

@@ -8,13 +8,13 @@ from dataclasses import replace
 import numpy as np
 import pytest
 
-from steps.agents import OracleAgent, make_agent
+from steps.agents import AgentContext, OracleAgent, make_agent
 from steps.datasets.iin import ViewPoint, read_split
 from steps.geometry import quat_from_yaw
 from steps.sim.builtin import BuiltinSimulator
 from steps.sim.interface import Action
 from steps.sim.params import simulator_params
-from steps.sim.runner import run_episode
+from steps.navigation.runner import run_episode
 
 
 
@@ -79,11 +79,11 @@ def test_oracle_stops_when_already_there(sim, content):
 
 
 def test_oracle_needs_no_images(sim, content):
-    agent = make_agent("oracle", sim)
+    agent = make_agent("oracle", {}, AgentContext(sim))
     assert agent.uses_observations is False
     obs = sim.reset(content.episodes[0], render=False)
     assert obs.rgb is None
     agent.reset(content.episodes[0], obs)
     assert agent.act(obs) in (Action.MOVE_FORWARD, Action.TURN_LEFT, Action.TURN_RIGHT)
     with pytest.raises(ValueError):
-        make_agent("nobody", sim)
+        make_agent("nobody", {}, AgentContext(sim))

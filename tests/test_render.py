@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 from steps.geometry import intrinsics, look_at_rotation, pose_matrix, quat_from_yaw
-from steps.render.gl import MeshObject, MeshRenderer
+from steps.world.render import MeshObject, MeshRenderer
 from steps.world.mesh import box
 
 
@@ -122,7 +122,7 @@ def test_torch_after_a_gl_context_does_not_crash():
     import subprocess
     import sys
 
-    code = ("import numpy as np; from steps.render.gl import MeshRenderer, MeshObject; from steps.world.mesh import box; "
+    code = ("import numpy as np; from steps.world.render import MeshRenderer, MeshObject; from steps.world.mesh import box; "
             "r = MeshRenderer([MeshObject(1, [box((1, 1, 1), (0, 0, -3), 0)], [np.full((8, 8, 3), 9, np.uint8)])]); "
             "r.render(np.eye(4), 16, 16, 60.0); import torchvision.ops; print('ok')")
     result = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True)

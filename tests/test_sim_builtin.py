@@ -11,9 +11,9 @@ from scipy import ndimage
 
 from steps.datasets.iin import read_split
 from steps.geometry import intrinsics, quat_from_yaw, yaw_from_quat
-from steps.render.gl import MeshRenderer
+from steps.world.render import MeshRenderer
 from steps.sim.builtin import BuiltinSimulator, wrap_angle
-from steps.sim.interface import Action, AgentState, SensorParams, Simulator, view_point_positions
+from steps.sim.interface import Action, AgentState, Simulator, view_point_positions
 from steps.sim.params import simulator_params
 from steps.world.episodes import coverage
 from steps.world.files import load_mesh_objects, load_metadata
@@ -211,7 +211,8 @@ def test_observation_shapes_types_and_pose(sim, episodes):
 
 
 def test_resolution_and_hfov_are_config(tiny_world, episodes):
-    params = replace(simulator_params(tiny_world.config), sensor=SensorParams(width=240, height=320, hfov=60.0))
+    params = simulator_params(tiny_world.config)
+    params = replace(params, sensor=replace(params.sensor, width=240, height=320, hfov=60.0))
     with BuiltinSimulator(params, tiny_world.scene_paths) as sim:
         obs = sim.reset(episodes[0])
         assert obs.rgb.shape == (320, 240, 3) and obs.depth.shape == (320, 240)

@@ -26,8 +26,10 @@ import pytest
 from steps.agents import OracleAgent
 from steps.datasets.iin import Episode, Goal, ImageGoal, ViewPoint
 from steps.geometry import quat_from_yaw, quat_to_matrix, yaw_from_quat
-from steps.sim.interface import Action, AgentState, SimulatorParams
-from steps.sim.runner import run_episode
+from steps import config as cfg
+from steps.sim.interface import Action
+from steps.sim.params import simulator_params
+from steps.navigation.runner import run_episode
 
 HAS_HABITAT = importlib.util.find_spec("habitat_sim") is not None
 WALL_X = 1.0  # the fake room: navigable where x <= 1 (and |x|, |z| <= 5)
@@ -235,7 +237,7 @@ def fake_habitat(monkeypatch):
     return modules["habitat_sim"]
 
 
-PARAMS = SimulatorParams(backend="habitat_sim")
+PARAMS = replace(simulator_params(cfg.validate({})), backend="habitat_sim")
 
 
 def _episode(start=(0.0, 0.0, 0.0), yaw=0.0, view_points=((0.0, 0.0, -2.0),)) -> Episode:

@@ -10,19 +10,20 @@ import pandas as pd
 import pytest
 
 from steps.datasets.iin import read_split
-from steps.sim.__main__ import main
+from steps.navigation.__main__ import main
 from steps.sim.builtin import BuiltinSimulator
 from steps.sim.factory import find_scene_paths, open_simulator
-from steps.sim.interface import Action, SensorParams
+from steps.sim.interface import Action
 from steps.sim.metrics import episode_metrics
 from steps.sim.params import simulator_params
-from steps.sim.runner import METRICS_COLUMNS, TRAJECTORY_COLUMNS, read_metrics, run_episode, run_episodes
+from steps.navigation.runner import METRICS_COLUMNS, TRAJECTORY_COLUMNS, read_metrics, run_episode, run_episodes
 
 
 
 def _small(config):
     """Simulator params with a small camera (these tests check bookkeeping, not images)."""
-    return replace(simulator_params(config), sensor=SensorParams(width=96, height=128))
+    params = simulator_params(config)
+    return replace(params, sensor=replace(params.sensor, width=96, height=128))
 
 
 @pytest.fixture(scope="module")

@@ -8,7 +8,8 @@ import sys
 import yaml
 
 from steps import config as cfg
-from tests.conftest import REPO, TINY_CONFIG, snakemake
+from steps import stages
+from tests.conftest import REPO, TINY_CONFIG, planned_jobs, snakemake
 
 
 def test_lint_is_clean(tmp_path):
@@ -22,8 +23,10 @@ def test_dry_run_plans_the_world(tmp_path):
     config = cfg.load()
     scenes = sum(s["scenes"] for s in config["world"]["splits"].values())
     out = result.stdout + result.stderr
-    for rule, count in (("generate_scene", scenes), ("generate_episodes", scenes), ("index_episodes", len(config["world"]["splits"]))):
-        assert any(line.split() == [rule, str(count)] for line in out.splitlines()), (rule, out[-2000:])
+    jobs = planned_jobs(out)
+    for rule, count in (("world_scene", scenes), ("world_episodes", scenes), ("world_index", len(config["world"]["splits"]))):
+        assert jobs.get(rule) == count, (rule, jobs, out[-2000:])
+    assert jobs["mapping"] == jobs["explore"] == jobs["explore_coverage"] == config["world"]["splits"]["val"]["scenes"]
     for name in cfg.scene_names(config, "val"):
         assert f"results/world/scene_datasets/synthetic_v1/val/{name}/{name}.glb" in out
 
@@ -72,3 +75,46 @@ def test_failed_stage_leaves_no_output(tmp_path, tiny_world):
     assert result.returncode != 0
     assert "missing" in result.stderr
     assert not out.exists() and not list(tmp_path.rglob("*.png"))
+
+
+# ----------------------------------------------------------------------------- caching by the stage graph
+
+def _overlay(tmp_path, patch) -> str:
+    path = tmp_path / "overlay.yaml"
+    path.write_text(yaml.safe_dump(patch))
+    return str(path)
+
+
+def test_adding_a_scene_plans_only_that_scene_and_the_index(tiny_world, tmp_path):
+    tiny = cfg.load(cfg.DEFAULT_CONFIG_PATH, [TINY_CONFIG])
+    val = tiny["world"]["splits"]["val"]
+    overlay = _overlay(tmp_path, {"world": {"splits": {"val": {**val, "scenes": val["scenes"] + 1}}}})
+    target = f"results/world/episodes/{tiny_world.split}/{tiny_world.split}.json.gz"
+    result = snakemake(tiny_world.root, target, "-n", "--configfile", str(TINY_CONFIG), overlay)
+    out = result.stdout + result.stderr
+    assert planned_jobs(out) == {"world_scene": 1, "world_episodes": 1, "world_index": 1}, out[-3000:]
+    grown = cfg.merge(tiny, {"world": {"splits": {"val": {**val, "scenes": val["scenes"] + 1}}}})
+    assert f"scene={cfg.scene_names(grown, 'val')[-1]}" in out and f"scene={tiny_world.scene}" not in out
+
+
+def test_changing_mapping_plans_only_the_map(tiny_map_rule, tiny_world, tmp_path):
+    overlay = _overlay(tmp_path, {"mapping": {"iterations": cfg.load(cfg.DEFAULT_CONFIG_PATH, [TINY_CONFIG])["mapping"]["iterations"] + 1}})
+    target = f"results/{tiny_world.split}/{tiny_world.scene}/default/gaussians.pt"
+    result = snakemake(tiny_world.root, target, "-n", "--configfile", str(TINY_CONFIG), overlay)
+    assert planned_jobs(result.stdout + result.stderr) == {"mapping": 1}, result.stdout[-3000:]
+    unchanged = snakemake(tiny_world.root, target, "-n", "--configfile", str(TINY_CONFIG))
+    assert "Nothing to be done" in unchanged.stdout + unchanged.stderr
+
+
+def test_a_mapping_variant_plans_only_its_own_map(tiny_map_rule, tiny_world, tmp_path):
+    overlay = _overlay(tmp_path, {"variants": {"fast": {"mapping": {"iterations": 5}},
+                                               "same": {"mapping": {"seed": 0}}}})
+    scene_dir = f"results/{tiny_world.split}/{tiny_world.scene}"
+    result = snakemake(tiny_world.root, f"{scene_dir}/fast/gaussians.pt", "-n", "--configfile", str(TINY_CONFIG), overlay)
+    out = result.stdout + result.stderr
+    assert planned_jobs(out) == {"mapping": 1}, out[-3000:]
+    assert f"{scene_dir}/fast/gaussians.pt" in out
+    # A variant that leaves the mapping section as it is shares the default map: nothing to do.
+    tiny = cfg.merge(cfg.load(cfg.DEFAULT_CONFIG_PATH, [TINY_CONFIG]), yaml.safe_load(open(overlay)))
+    assert stages.stage_variant(tiny, "same", "mapping") == cfg.BASE_VARIANT
+    assert stages.stage_variant(tiny, "fast", "mapping") == "fast"

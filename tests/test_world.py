@@ -12,11 +12,11 @@ from scipy import ndimage
 from steps import config as cfg
 from steps.datasets import iin
 from steps.geometry import quat_to_matrix, yaw_from_quat
-from steps.render.gl import MeshRenderer
+from steps.world.render import MeshRenderer
 from steps.world.__main__ import build_scene
 from steps.world.episodes import coverage
 from steps.world.files import ScenePaths, load_mesh_objects, load_metadata, read_semantic_txt, write_scene
-from steps.world.furniture import GOAL_CATEGORIES
+from steps.datasets.iin import GOAL_CATEGORIES
 from steps.world.glb import read_glb
 from steps.world.navgrid import NavGrid
 from steps.world.params import episode_params
@@ -26,7 +26,7 @@ from steps.world.params import episode_params
 def default_scene():
     config = cfg.load()
     name = cfg.scene_names(config, "val")[0]
-    return config, name, *build_scene(config, "val", name)
+    return config, name, *build_scene(config, "val", name, 0)
 
 
 def test_default_scene_is_hm3d_like(default_scene):
@@ -49,7 +49,7 @@ def test_default_scene_is_hm3d_like(default_scene):
 
 def test_scene_generation_is_deterministic(default_scene):
     config, name, scene, grid, seed = default_scene
-    again, grid2, seed2 = build_scene(config, "val", name)
+    again, grid2, seed2 = build_scene(config, "val", name, 0)
     assert seed2 == seed
     assert [(o.object_id, o.category, o.position) for o in again.objects] == [(o.object_id, o.category, o.position) for o in scene.objects]
     assert all((a.textures[0] == b.textures[0]).all() for a, b in zip(scene.objects, again.objects))

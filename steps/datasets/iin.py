@@ -25,6 +25,10 @@ EPISODE_KEYS = (
 )
 INFO_KEYS = ("geodesic_distance", "euclidean_distance")
 
+# The six goal categories of the IIN benchmark (habitat-lab's InstanceImageNav v3 on HM3D), in the
+# order the method's semantic classes 1..6 use.
+GOAL_CATEGORIES: tuple[str, ...] = ("chair", "sofa", "plant", "bed", "toilet", "tv_monitor")
+
 
 class DatasetFormatError(ValueError):
     """An episode file that does not follow the IIN schema; the message names file and key."""

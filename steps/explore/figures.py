@@ -2,12 +2,12 @@
 
 from __future__ import annotations
 
-import os
 from pathlib import Path
 
 import numpy as np
 
-from .mapping import ExplorationMaps
+from ..atomic import atomic_path
+from .occupancy import ExplorationMaps
 
 
 def exploration_map(path: Path, maps: ExplorationMaps, trajectory: np.ndarray, title: str) -> None:
@@ -36,7 +36,6 @@ def exploration_map(path: Path, maps: ExplorationMaps, trajectory: np.ndarray, t
     ax.set_ylabel("z (m)")
     ax.legend(loc="upper left", bbox_to_anchor=(1.01, 1.0), fontsize=8)
     ax.set_aspect("equal")
-    tmp = Path(path).with_name(Path(path).name + ".tmp.png")
-    fig.savefig(tmp, dpi=110, bbox_inches="tight")
+    with atomic_path(path) as tmp:
+        fig.savefig(tmp, dpi=110, bbox_inches="tight")
     plt.close(fig)
-    os.replace(tmp, path)

@@ -1,7 +1,7 @@
 """Frontier exploration (paper, "Frontier Exploration"): go to the nearest reachable frontier, repeat.
 
 The agent uses only its own RGB-D and pose. Each step it updates its maps
-(:class:`steps.explore.mapping.ExplorationMaps`), finds the frontiers (explored free cells next to
+(:class:`steps.explore.occupancy.ExplorationMaps`), finds the frontiers (explored free cells next to
 unexplored ones, excluding obstacles), picks the nearest by planning distance (FMM over its
 obstacle map dilated by the agent radius), drives towards it with discrete actions, and stops when
 no reachable frontier remains or the step budget is spent.
@@ -16,7 +16,7 @@ Failures handled:
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 
 import cv2
 import numpy as np
@@ -25,24 +25,24 @@ from ..datasets.iin import Episode
 from ..geometry import yaw_from_quat
 from ..planning.fmm import action_towards, dilate, distance_field, select_waypoint
 from ..sim.interface import Action, Observation
-from .mapping import ExplorationMaps, MappingParams
+from .occupancy import ExplorationMaps, OccupancyParams
 
 
 @dataclass(frozen=True)
 class ExplorerParams:
-    mapping: MappingParams = field(default_factory=MappingParams)
-    agent_radius: float = 0.17  # metres
-    obstacle_margin: float = 0.05  # metres added to the agent radius when planning
-    turn_angle: float = 30.0  # degrees per turn (the simulator's)
-    hfov: float = 42.0  # degrees, the agent camera's (the simulator's)
-    max_steps: int = 1500  # actions, the step budget of the exploration episode
-    min_frontier_cells: int = 6  # frontier clusters smaller than this are noise
-    goal_reached: float = 0.35  # metres; a frontier this close counts as visited
-    waypoint_cells: int = 5  # ring radius of the short-term goal
-    stuck_steps: int = 12  # steps without 0.1 m of progress before the goal is abandoned
-    blacklist_radius: float = 0.6  # metres around an abandoned goal
-    blocked_ahead: tuple[float, float] = (0.20, 0.30)  # metres ahead marked after a collision
-    initial_spin: bool = True  # look all around before the first frontier
+    occupancy: OccupancyParams
+    agent_radius: float  # metres
+    obstacle_margin: float  # metres added to the agent radius when planning
+    turn_angle: float  # degrees per turn (the simulator's)
+    hfov: float  # degrees, the agent camera's (the simulator's)
+    max_steps: int  # actions, the step budget of the exploration episode
+    min_frontier_cells: int  # frontier clusters smaller than this are noise
+    goal_reached: float  # metres; a frontier this close counts as visited
+    waypoint_cells: int  # ring radius of the short-term goal
+    stuck_steps: int  # steps without 0.1 m of progress before the goal is abandoned
+    blacklist_radius: float  # metres around an abandoned goal
+    initial_spin: bool  # look all around before the first frontier
+    blocked_ahead: tuple[float, float] = (0.20, 0.30)  # metres ahead marked after a collision (a constant, not configured)
 
 
 class FrontierExplorer:
@@ -68,7 +68,7 @@ class FrontierExplorer:
     def reset(self, episode: Episode | None, observation: Observation) -> None:
         p = self.params
         position = observation.state.position
-        self.maps = ExplorationMaps(p.mapping, position, floor_height=float(position[1]))
+        self.maps = ExplorationMaps(p.occupancy, position, floor_height=float(position[1]))
         self.blacklist = np.zeros(self.maps.frame.shape, bool)
         self.goal_cell = None
         self.trajectory = []

@@ -12,17 +12,17 @@ from tqdm import tqdm
 from ..datasets.iin import Episode
 from ..geometry import intrinsics
 from ..sim.interface import Action, Observation, Simulator
+from ..params import build
 from .frontier import ExplorerParams, FrontierExplorer
-from .mapping import MappingParams
 from .store import Frame, ObservationWriter
 
 
 @dataclass(frozen=True)
 class KeepParams:
-    mode: str = "pose_change"  # "every" | "every_k" | "pose_change"
-    every_k: int = 1  # steps, with mode every_k
-    min_translation: float = 0.4  # metres since the last kept frame, with mode pose_change
-    min_rotation: float = 50.0  # degrees since the last kept frame, with mode pose_change
+    mode: str  # "every" | "every_k" | "pose_change"
+    every_k: int  # steps, with mode every_k
+    min_translation: float  # metres since the last kept frame, with mode pose_change
+    min_rotation: float  # degrees since the last kept frame, with mode pose_change
 
     def __post_init__(self) -> None:
         if self.mode not in ("every", "every_k", "pose_change"):
@@ -80,15 +80,14 @@ class ExploreResult:
 def explorer_params(config: dict) -> tuple[ExplorerParams, KeepParams]:
     """Typed parameters from the validated ``explore``, ``simulator`` and ``agent`` sections."""
     e, s = config["explore"], config["simulator"]
-    mapping = MappingParams(cell=e["map_cell"], size_m=e["map_size"], obstacle_band=tuple(e["obstacle_band"]),
-                            pixel_stride=e["pixel_stride"], min_depth=s["sensor"]["min_depth"], max_depth=s["sensor"]["max_depth"])
-    explorer = ExplorerParams(
-        mapping=mapping, agent_radius=config["agent"]["radius"], obstacle_margin=e["obstacle_margin"],
-        turn_angle=s["turn_angle"], hfov=s["sensor"]["hfov"], max_steps=e["max_steps"],
-        min_frontier_cells=e["min_frontier_cells"], goal_reached=e["goal_reached"], waypoint_cells=e["waypoint_cells"],
-        stuck_steps=e["stuck_steps"], blacklist_radius=e["blacklist_radius"], initial_spin=e["initial_spin"],
-    )
-    return explorer, KeepParams(**e["keep"])
+    occupancy = {"cell": e["map_cell"], "size_m": e["map_size"], "obstacle_band": e["obstacle_band"],
+                 "pixel_stride": e["pixel_stride"], "min_depth": s["sensor"]["min_depth"], "max_depth": s["sensor"]["max_depth"]}
+    own = ("max_steps", "obstacle_margin", "min_frontier_cells", "goal_reached", "waypoint_cells", "stuck_steps",
+           "blacklist_radius", "initial_spin")
+    explorer = build(ExplorerParams, {"occupancy": occupancy, "agent_radius": config["agent"]["radius"],
+                                      "turn_angle": s["turn_angle"], "hfov": s["sensor"]["hfov"],
+                                      **{k: e[k] for k in own}}, "explore")
+    return explorer, build(KeepParams, e["keep"], "explore.keep")
 
 
 def _frame(obs: Observation) -> Frame:

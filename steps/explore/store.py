@@ -9,13 +9,19 @@ Layout (docs/formats.md, "Observation store"):
     /frames/c2w        float64 [N, 4, 4]      camera-to-world, habitat camera (+y up, looks -z)
     /frames/step       int32   [N]            the exploration step the frame was taken at
     /intrinsics        float64 [3, 3]         pinhole K of every frame (pixels, origin top-left)
+    /semantic_objects/id           int32   [K]     the semantic sensor's ids of the scene's objects
+    /semantic_objects/category     str     [K]     their annotated categories (the id -> category
+                                                   table a semantic sensor comes with)
+    /semantic_objects/aabb_center  float64 [K, 3]  evaluation only: their true boxes (world, metres)
+    /semantic_objects/aabb_size    float64 [K, 3]
     attributes: format, format_version, scene, split, width, height, hfov_deg, depth_units,
                 depth_min, depth_max, pose_convention, quaternion_order, floor_height, config
                 (JSON of the stage config), frame_count, complete (True once closed)
 
 Frames are appended as they come, chunked one frame per chunk and gzip-compressed. The writer
-works on ``<name>.tmp`` and renames it on :meth:`ObservationWriter.close`, so a killed run leaves
-no file that looks complete; the reader refuses files without ``complete``.
+works on a temporary file beside the target and fsyncs and renames it on
+:meth:`ObservationWriter.close`, so a killed run leaves no file that looks complete; the reader
+refuses files without ``complete``.
 """
 
 from __future__ import annotations
@@ -28,8 +34,10 @@ from pathlib import Path
 import h5py
 import numpy as np
 
+from ..atomic import temporary_name
+
 FORMAT = "gaussnav-observations"
-FORMAT_VERSION = 1
+FORMAT_VERSION = 2  # 2: /semantic_objects
 
 
 class ObservationFileError(ValueError):
@@ -51,7 +59,7 @@ class ObservationWriter:
     def __init__(self, path: Path, width: int, height: int, hfov_deg: float, intrinsics: np.ndarray, attributes: dict,
                  compression_level: int = 4):
         self.path = Path(path)
-        self.tmp = self.path.with_name(self.path.name + ".tmp")
+        self.tmp = temporary_name(self.path)
         self.path.parent.mkdir(parents=True, exist_ok=True)
         self.file = h5py.File(self.tmp, "w")
         self.count = 0
@@ -86,11 +94,26 @@ class ObservationWriter:
         frames["step"][n] = frame.step
         self.count += 1
 
+    def set_semantic_objects(self, objects: dict) -> None:
+        """Store the scene's id -> category table (``Simulator.semantic_objects()``: id ->
+        :class:`steps.sim.interface.SemanticObject`) and, for evaluation only, the objects' boxes."""
+        ids = sorted(objects)
+        group = self.file.require_group("semantic_objects")
+        group.create_dataset("id", data=np.asarray(ids, np.int32))
+        group.create_dataset("category", data=[objects[i].category for i in ids], dtype=h5py.string_dtype())
+        group.create_dataset("aabb_center", data=np.asarray([objects[i].center for i in ids], np.float64).reshape(-1, 3))
+        group.create_dataset("aabb_size", data=np.asarray([objects[i].size for i in ids], np.float64).reshape(-1, 3))
+
     def close(self) -> None:
-        """Mark the file complete and move it into place."""
+        """Mark the file complete, fsync it and move it into place."""
+        if "semantic_objects" not in self.file:
+            raise ObservationFileError(f"{self.path}: no semantic object table was stored (set_semantic_objects)")
         self.file.attrs["frame_count"] = self.count
         self.file.attrs["complete"] = True
+        self.file.flush()
         self.file.close()
+        with open(self.tmp, "rb+") as f:
+            os.fsync(f.fileno())
         os.replace(self.tmp, self.path)
 
     def abort(self) -> None:
@@ -145,6 +168,21 @@ class ObservationReader:
         self.intrinsics = np.asarray(self.file["intrinsics"][...])
         self.c2w = np.asarray(self.file["frames/c2w"][...])  # [N, 4, 4], small: read eagerly
         self.steps = np.asarray(self.file["frames/step"][...])
+
+    def semantic_categories(self) -> dict[int, str]:
+        """The semantic sensor's id -> category table of the scene (what a semantic sensor comes with)."""
+        if "semantic_objects" not in self.file:
+            raise ObservationFileError(f"{self.path}: group 'semantic_objects' is missing (format_version "
+                                       f"{self.file.attrs.get('format_version')}; rerun the exploration)")
+        group = self.file["semantic_objects"]
+        return {int(i): c.decode() if isinstance(c, bytes) else str(c)
+                for i, c in zip(group["id"][...], group["category"][...])}
+
+    def true_object_boxes(self) -> dict[int, tuple[np.ndarray, np.ndarray]]:
+        """Evaluation only: id -> (AABB centre [3], size [3]) of the scene's objects, metres."""
+        self.semantic_categories()  # the same check
+        group = self.file["semantic_objects"]
+        return {int(i): (c, s) for i, c, s in zip(group["id"][...], group["aabb_center"][...], group["aabb_size"][...])}
 
     def attribute(self, key: str):
         value = self.file.attrs[key]

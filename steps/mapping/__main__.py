@@ -1,13 +1,12 @@
 """The mapping stage: observations HDF5 -> Semantic Gaussian checkpoint, PLY, quality table and figure.
 
     python -m steps.mapping --observations results/val/<SceneID>/observations.h5 \\
-        --scene-json <scene dir>/<SceneID>.scene.json \\
         --out-checkpoint results/val/<SceneID>/<variant>/gaussians.pt --out-ply .../gaussians.ply \\
         --quality-csv .../map_quality.csv --quality-png .../map_quality.png [--stats-json ...] \\
         [--config-json JSON | --configfile YAML... --variant NAME] [--mapping-json JSON] [--log FILE]
 
-Reads the ``mapping:`` config section (defaults in steps/mapping/params.py); ``--mapping-json``
-deep-merges overrides over it (quick experiments, tests). Exit status 2 on bad inputs or config,
+Reads the ``seed`` and the ``mapping:`` config section (defaults in the schema);
+``--mapping-json`` deep-merges overrides over it (quick experiments, tests), checked by the schema. Exit status 2 on bad inputs or config,
 3 when the optimisation diverged (no output is written then).
 """
 
@@ -38,7 +37,6 @@ def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(prog="python -m steps.mapping", description=__doc__,
                                      formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--observations", type=Path, required=True)
-    parser.add_argument("--scene-json", type=Path, required=True, help="the scene's <SceneID>.scene.json")
     parser.add_argument("--out-checkpoint", type=Path, required=True)
     parser.add_argument("--out-ply", type=Path)
     parser.add_argument("--quality-csv", type=Path)
@@ -58,10 +56,10 @@ def main(argv: list[str] | None = None) -> int:
             overrides = json.loads(args.mapping_json)
             if not isinstance(overrides, dict):
                 raise ValueError("--mapping-json must be a JSON object")
-            config = cfg.merge(config, {"mapping": overrides})
+            config = cfg.check(cfg.merge(config, {"mapping": overrides}), source="--mapping-json")
         params = mapping_params(config)
         stage_config = {k: config[k] for k in config if k != "variants"}
-        build_map(args.observations, args.scene_json, params,
+        build_map(args.observations, params,
                   Outputs(args.out_checkpoint, args.out_ply, args.quality_csv, args.quality_png, args.stats_json),
                   stage_config=stage_config, master_seed=int(config.get("seed", 0)),
                   progress=not args.no_progress)

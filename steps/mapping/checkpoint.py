@@ -23,19 +23,19 @@ A ``torch.save`` of a plain dict (tensors, lists, numbers, strings only, so
     params            dict             the effective MappingParams
     stats             dict             construction statistics (timings, counts, last loss)
 
-Written to ``<name>.tmp`` and renamed into place.
+Written to a temporary file and renamed into place (``steps.atomic``).
 """
 
 from __future__ import annotations
 
-import os
 from dataclasses import dataclass
 from pathlib import Path
 
 import torch
 from torch import Tensor
 
-from .gaussians import SEMANTIC_START, GaussianMap
+from ..atomic import atomic_path
+from .gaussians import COLOURS, LOG_RADII, LOGIT_OPACITIES, MEANS, SEMANTIC_LOGITS, GaussianMap
 
 FORMAT = "gaussnav-semantic-gaussians"
 FORMAT_VERSION = 1
@@ -77,13 +77,13 @@ def checkpoint_dict(gmap: GaussianMap, classes: list[str], meta: dict) -> dict:
     out = {
         "format": FORMAT,
         "format_version": FORMAT_VERSION,
-        "means": d[:, 0:3].contiguous(),
-        "colours": d[:, 3:6].contiguous(),
-        "log_radii": d[:, 6].contiguous(),
-        "logit_opacities": d[:, 7].contiguous(),
-        "semantic_logits": d[:, SEMANTIC_START:].contiguous(),
-        "class_scores": torch.softmax(d[:, SEMANTIC_START:], dim=1).contiguous(),
-        "labels": d[:, SEMANTIC_START:].argmax(dim=1).long(),
+        "means": d[:, MEANS].contiguous(),
+        "colours": d[:, COLOURS].contiguous(),
+        "log_radii": d[:, LOG_RADII].contiguous(),
+        "logit_opacities": d[:, LOGIT_OPACITIES].contiguous(),
+        "semantic_logits": d[:, SEMANTIC_LOGITS].contiguous(),
+        "class_scores": torch.softmax(d[:, SEMANTIC_LOGITS], dim=1).contiguous(),
+        "labels": d[:, SEMANTIC_LOGITS].argmax(dim=1).long(),
         "frame_index": gmap.frame_index.detach().long().cpu(),
         "classes": list(classes),
         "coordinate_frame": COORDINATE_FRAME,
@@ -96,11 +96,8 @@ def checkpoint_dict(gmap: GaussianMap, classes: list[str], meta: dict) -> dict:
 
 
 def save_checkpoint(path: Path, gmap: GaussianMap, classes: list[str], meta: dict) -> None:
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    tmp = path.with_name(path.name + ".tmp")
-    torch.save(checkpoint_dict(gmap, classes, meta), tmp)
-    os.replace(tmp, path)
+    with atomic_path(path) as tmp:
+        torch.save(checkpoint_dict(gmap, classes, meta), tmp)
 
 
 def load_checkpoint(path: Path, device: torch.device | str = "cpu") -> SemanticGaussians:

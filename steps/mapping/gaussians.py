@@ -25,7 +25,8 @@ MEANS = slice(0, 3)
 COLOURS = slice(3, 6)
 LOG_RADII = 6
 LOGIT_OPACITIES = 7
-SEMANTIC_START = 8
+BASE_COLUMNS = 8  # columns before the semantic logits
+SEMANTIC_LOGITS = slice(BASE_COLUMNS, None)
 
 
 @dataclass
@@ -36,7 +37,7 @@ class GaussianMap:
 
     @staticmethod
     def empty(num_classes: int, device: torch.device | str = "cpu") -> "GaussianMap":
-        return GaussianMap(torch.zeros((0, SEMANTIC_START + num_classes), device=device),
+        return GaussianMap(torch.zeros((0, BASE_COLUMNS + num_classes), device=device),
                            torch.zeros(0, dtype=torch.long, device=device), num_classes)
 
     def __len__(self) -> int:
@@ -60,7 +61,7 @@ class GaussianMap:
 
     @property
     def semantic_logits(self) -> Tensor:  # [N, C]
-        return self.data[:, SEMANTIC_START:]
+        return self.data[:, SEMANTIC_LOGITS]
 
     def labels(self) -> Tensor:  # [N] int64 in 0..C-1
         return self.semantic_logits.argmax(dim=1)
@@ -78,7 +79,7 @@ def render_rows(rows: Tensor, camera: Camera, settings: RasterSettings, semantic
                 backend: str = "auto") -> RenderOutput:
     """Render packed parameter rows [M, 8 + C] (differentiably when ``rows`` requires grad)."""
     return rasterize(rows[:, MEANS], rows[:, LOG_RADII], rows[:, LOGIT_OPACITIES], rows[:, COLOURS],
-                     camera, rows[:, SEMANTIC_START:] if semantics else None, settings, backend)
+                     camera, rows[:, SEMANTIC_LOGITS] if semantics else None, settings, backend)
 
 
 @dataclass
@@ -102,7 +103,7 @@ class RowLeaves:
     def of(rows: Tensor) -> "RowLeaves":
         rows = rows.detach()
         parts = (rows[:, MEANS], rows[:, COLOURS], rows[:, LOG_RADII], rows[:, LOGIT_OPACITIES],
-                 rows[:, SEMANTIC_START:])
+                 rows[:, SEMANTIC_LOGITS])
         return RowLeaves(*(p.clone(memory_format=torch.contiguous_format).requires_grad_(True)
                            for p in parts))
 
@@ -144,10 +145,10 @@ def pixels_to_gaussians(
     c2w = torch.linalg.inv(w2c.to(torch.float64)).to(depth)
     world = cam @ c2w[:3, :3].T + c2w[:3, 3]
     focal = 0.5 * (k[0, 0] + k[1, 1])
-    rows = torch.zeros((z.shape[0], SEMANTIC_START + num_classes), dtype=depth.dtype, device=depth.device)
+    rows = torch.zeros((z.shape[0], BASE_COLUMNS + num_classes), dtype=depth.dtype, device=depth.device)
     rows[:, MEANS] = world
     rows[:, COLOURS] = rgb[v, u]
     rows[:, LOG_RADII] = torch.log(radius_scale * z / focal)
     rows[:, LOGIT_OPACITIES] = math.log(init_opacity / (1.0 - init_opacity))
-    rows[torch.arange(z.shape[0], device=depth.device), SEMANTIC_START + labels[v, u]] = init_label_logit
+    rows[torch.arange(z.shape[0], device=depth.device), BASE_COLUMNS + labels[v, u]] = init_label_logit
     return rows

@@ -18,18 +18,18 @@ import numpy as np
 import torch
 from torch import Tensor
 
-from .gaussians import COLOURS, LOG_RADII, LOGIT_OPACITIES, MEANS, SEMANTIC_START
+from .gaussians import BASE_COLUMNS, COLOURS, LOG_RADII, LOGIT_OPACITIES, MEANS, SEMANTIC_LOGITS
 from .params import LearningRates
 
 
 def column_learning_rates(lr: LearningRates, num_classes: int, device=None) -> Tensor:
     """[8 + C] learning rate of each packed column."""
-    out = torch.empty(SEMANTIC_START + num_classes, device=device)
+    out = torch.empty(BASE_COLUMNS + num_classes, device=device)
     out[MEANS] = lr.means
     out[COLOURS] = lr.colours
     out[LOG_RADII] = lr.log_radii
     out[LOGIT_OPACITIES] = lr.logit_opacities
-    out[SEMANTIC_START:] = lr.semantic_logits
+    out[SEMANTIC_LOGITS] = lr.semantic_logits
     return out
 
 

@@ -16,11 +16,12 @@ read it (``with_labels=True``), placed last so that viewers reading by name igno
 
 from __future__ import annotations
 
-import os
 from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
+
+from ..atomic import atomic_path
 
 SH_C0 = 0.28209479177387814
 PROPERTIES = ("x", "y", "z", "nx", "ny", "nz", "f_dc_0", "f_dc_1", "f_dc_2", "opacity",
@@ -55,13 +56,9 @@ def write_ply(path: Path, means: np.ndarray, log_radii: np.ndarray, logit_opacit
     if labels is not None:
         header.append("property uchar label")
     header.append("end_header")
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    tmp = path.with_name(path.name + ".tmp")
-    with open(tmp, "wb") as f:
+    with atomic_path(path) as tmp, open(tmp, "wb") as f:
         f.write(("\n".join(header) + "\n").encode("ascii"))
         f.write(v.tobytes())
-    os.replace(tmp, path)
 
 
 _PLY_TYPES = {"float": "<f4", "float32": "<f4", "double": "<f8", "float64": "<f8", "uchar": "u1",

@@ -1,10 +1,11 @@
-"""The mapping stage as a function: observations HDF5 -> checkpoint, PLY, quality table and figure."""
+"""The mapping stage as a function: observations HDF5 -> checkpoint, PLY, quality table and figure.
+
+It reads the observation store only: frames, poses, intrinsics and the semantic sensor's id ->
+category table (for the ``gt`` and ``noisy`` segmentation sources)."""
 
 from __future__ import annotations
 
-import json
 import logging
-import os
 import time
 from dataclasses import dataclass
 from pathlib import Path
@@ -12,11 +13,12 @@ from pathlib import Path
 import numpy as np
 import torch
 
+from ..atomic import write_json
 from ..explore.store import ObservationReader
-from ..world.files import load_metadata
 from .checkpoint import save_checkpoint
 from .construct import View, construct
 from .frames import load_frames, scaled_intrinsics, split_frames
+from .gaussians import COLOURS, LOG_RADII, LOGIT_OPACITIES, MEANS
 from .params import MappingParams, params_dict
 from .ply import write_ply
 from .quality import evaluate, figure, write_table
@@ -50,18 +52,18 @@ def _evenly(items: list, n: int) -> list:
     return [items[int(i)] for i in np.linspace(0, len(items) - 1, n).round().astype(int)]
 
 
-def build_map(observations: Path, scene_json: Path, params: MappingParams, outputs: Outputs,
+def build_map(observations: Path, params: MappingParams, outputs: Outputs,
               stage_config: dict | None = None, master_seed: int = 0, progress: bool = True,
               maskrcnn_model=None) -> dict:
     """Run the stage; returns the stats dict (also written to ``outputs.stats_json``)."""
     t_start = time.perf_counter()
     device = resolve_device(params.device)
-    metadata = load_metadata(scene_json)
     seed = master_seed + params.seed
-    gt = GTSegmenter(metadata)
-    segment = gt if params.segmentation.source == "gt" else make_segmenter(
-        params.segmentation, metadata, master_seed, maskrcnn_model=maskrcnn_model)
     with ObservationReader(observations) as reader:
+        categories = reader.semantic_categories()
+        gt = GTSegmenter(categories)
+        segment = gt if params.segmentation.source == "gt" else make_segmenter(
+            params.segmentation, categories, master_seed, maskrcnn_model=maskrcnn_model)
         n = len(reader) if params.max_frames <= 0 else min(len(reader), params.max_frames)
         if n == 0:
             raise ValueError(f"{observations}: no frames")
@@ -120,7 +122,7 @@ def build_map(observations: Path, scene_json: Path, params: MappingParams, outpu
     save_checkpoint(outputs.checkpoint, gmap, list(CLASSES), meta)
     if outputs.ply is not None:
         d = gmap.data.detach().cpu().numpy()
-        write_ply(outputs.ply, d[:, 0:3], d[:, 6], d[:, 7], d[:, 3:6])
+        write_ply(outputs.ply, d[:, MEANS], d[:, LOG_RADII], d[:, LOGIT_OPACITIES], d[:, COLOURS])
     if outputs.quality_csv is not None:
         write_table(outputs.quality_csv, held_rows + [held_summary] + train_rows + [train_summary])
     if outputs.quality_png is not None:
@@ -129,10 +131,7 @@ def build_map(observations: Path, scene_json: Path, params: MappingParams, outpu
                f"{scene} held-out", depth_max=depth_max)
     stats["seconds_wall"] = round(time.perf_counter() - t_start, 2)
     if outputs.stats_json is not None:
-        outputs.stats_json.parent.mkdir(parents=True, exist_ok=True)
-        tmp = outputs.stats_json.with_name(outputs.stats_json.name + ".tmp")
-        tmp.write_text(json.dumps(stats, indent=1))
-        os.replace(tmp, outputs.stats_json)
+        write_json(outputs.stats_json, stats)
     log.info("held-out: PSNR %.2f dB (full image %.2f), SSIM %.3f, depth L1 %.4f m, semantic accuracy %.3f; "
              "%d Gaussians; %.2f s per keyframe; %.2f min in all",
              held_summary["psnr"], held_summary["psnr_full"], held_summary["ssim"], held_summary["depth_l1"],

@@ -1,10 +1,10 @@
 """Segmentation sources: a frame -> a label image int64 [H, W] in 0..6.
 
-Class 0 is background; classes 1..6 are :data:`steps.world.furniture.GOAL_CATEGORIES` in order
+Class 0 is background; classes 1..6 are :data:`steps.datasets.iin.GOAL_CATEGORIES` in order
 (chair, sofa, plant, bed, toilet, tv_monitor). Sources (``mapping.segmentation.source``):
 
-- ``gt``: the simulator's semantic sensor (instance ids) mapped through the scene's
-  ``<SceneID>.scene.json`` object categories.
+- ``gt``: the simulator's semantic sensor (instance ids) mapped through the sensor's id ->
+  category table, which the observation store keeps (``/semantic_objects``).
 - ``noisy``: the gt labels degraded by a seeded noise model (:func:`degrade`), per goal instance:
   missed (-> background) with ``miss_rate``; otherwise relabelled to another goal class with
   ``confusion_rate``; its mask eroded or dilated by a uniform integer in
@@ -28,7 +28,7 @@ from typing import Protocol
 import cv2
 import numpy as np
 
-from ..world.furniture import GOAL_CATEGORIES
+from ..datasets.iin import GOAL_CATEGORIES
 from .params import MaskRCNNParams, NoiseParams, SegmentationParams
 
 CLASSES: tuple[str, ...] = ("background",) + tuple(GOAL_CATEGORIES)  # index = class id
@@ -51,14 +51,14 @@ class Segmenter(Protocol):
         ...
 
 
-def instance_class_table(metadata: dict) -> np.ndarray:
-    """Look-up table int64 [max_id + 1]: instance id -> class id (0 for non-goal categories)."""
-    objects = metadata.get("objects", [])
-    max_id = max([int(o["object_id"]) for o in objects] + [0])
+def instance_class_table(categories: dict[int, str]) -> np.ndarray:
+    """Look-up table int64 [max_id + 1]: instance id -> class id (0 for non-goal categories), from
+    the semantic sensor's id -> category table."""
+    max_id = max([int(i) for i in categories] + [0])
     table = np.zeros(max_id + 1, np.int64)
-    for o in objects:
-        if o["category"] in GOAL_CATEGORIES:
-            table[int(o["object_id"])] = CLASSES.index(o["category"])
+    for object_id, category in categories.items():
+        if category in GOAL_CATEGORIES:
+            table[int(object_id)] = CLASSES.index(category)
     return table
 
 
@@ -70,8 +70,8 @@ def gt_labels(semantic: np.ndarray, table: np.ndarray) -> np.ndarray:
 
 
 class GTSegmenter:
-    def __init__(self, metadata: dict):
-        self.table = instance_class_table(metadata)
+    def __init__(self, categories: dict[int, str]):
+        self.table = instance_class_table(categories)
 
     def __call__(self, rgb: np.ndarray, semantic: np.ndarray, index: int) -> np.ndarray:
         return gt_labels(semantic, self.table)
@@ -118,8 +118,8 @@ def degrade(semantic: np.ndarray, table: np.ndarray, noise: NoiseParams, rng: np
 
 
 class NoisySegmenter:
-    def __init__(self, metadata: dict, noise: NoiseParams, seed: int):
-        self.table = instance_class_table(metadata)
+    def __init__(self, categories: dict[int, str], noise: NoiseParams, seed: int):
+        self.table = instance_class_table(categories)
         self.noise = noise
         self.seed = seed
 
@@ -211,12 +211,13 @@ def detections_to_labels(labels: np.ndarray, scores: np.ndarray, masks: np.ndarr
     return out
 
 
-def make_segmenter(params: SegmentationParams, metadata: dict, master_seed: int,
+def make_segmenter(params: SegmentationParams, categories: dict[int, str], master_seed: int,
                    maskrcnn_model=None) -> Segmenter:
+    """The configured source; ``categories`` is the semantic sensor's id -> category table."""
     if params.source == "gt":
-        return GTSegmenter(metadata)
+        return GTSegmenter(categories)
     if params.source == "noisy":
-        return NoisySegmenter(metadata, params.noise, master_seed + params.seed)
+        return NoisySegmenter(categories, params.noise, master_seed + params.seed)
     if params.source == "maskrcnn":
         return MaskRCNNSegmenter(params.maskrcnn, model=maskrcnn_model)
     raise ValueError(f"unknown segmentation source {params.source!r}")

@@ -14,18 +14,9 @@ metres) in the agent's own map frame (:class:`steps.planning.grid.MapFrame`).
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
 
 import cv2
 import numpy as np
-
-
-@dataclass(frozen=True)
-class PlannerParams:
-    step_cells: int = 5  # cells, radius of the ring the waypoint is chosen on
-    turn_angle: float = 30.0  # degrees per turn action
-    stop_distance: float = 0.25  # metres; within this geodesic distance of the goal the plan is done
-    obstacle_dilation: float = 0.2  # metres added around obstacles (the agent radius plus margin)
 
 
 def dilate(mask: np.ndarray, radius_cells: float) -> np.ndarray:

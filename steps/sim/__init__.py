@@ -1,9 +1,6 @@
 """The task's simulator: one interface (:mod:`.interface`), two backends (:mod:`.builtin`,
-:mod:`.habitat`), habitat-lab's metrics (:mod:`.metrics`) and the episode runner (:mod:`.runner`).
-
-    python -m steps.sim --episodes-root DIR --split val --scene-dir DIR --out-metrics CSV
-                        --out-trajectories CSV [--scene S] [--agent oracle] [config args]
-"""
+:mod:`.habitat`) and habitat-lab's metrics (:mod:`.metrics`). The episode runner that drives an
+agent in it is the navigation stage (:mod:`steps.navigation`)."""
 
 from .interface import ACTIONS, Action, Agent, AgentState, Observation, SensorParams, Simulator, SimulatorParams
 from .params import simulator_params

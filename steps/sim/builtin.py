@@ -22,7 +22,7 @@ import numpy as np
 
 from ..datasets.iin import Episode, ImageGoal
 from ..geometry import pose_matrix, quat_from_yaw, yaw_from_quat
-from ..render.gl import MeshRenderer
+from ..world.render import MeshRenderer
 from ..world.episodes import goal_camera
 from ..world.files import ScenePaths, load_mesh_objects, load_metadata
 from ..world.navgrid import NavGrid

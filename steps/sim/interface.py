@@ -56,39 +56,39 @@ ACTIONS: tuple[Action, ...] = tuple(Action)  # the whole action space, in habita
 class SensorParams:
     """The agent's RGB-D(-semantic) camera; IIN v3's Stretch camera by default."""
 
-    width: int = 480  # px (portrait: 480 wide ...)
-    height: int = 640  # px (... by 640 tall)
-    hfov: float = 42.0  # degrees, horizontal field of view
-    min_depth: float = 0.5  # metres; depth is clipped to [min_depth, max_depth] as habitat-lab does
-    max_depth: float = 5.0  # metres
+    width: int  # px (portrait: 480 wide ...)
+    height: int  # px (... by 640 tall)
+    hfov: float  # degrees, horizontal field of view
+    min_depth: float  # metres; depth is clipped to [min_depth, max_depth] as habitat-lab does
+    max_depth: float  # metres
 
 
 @dataclass(frozen=True)
 class HabitatParams:
     """Where the habitat-sim backend finds HM3D (ignored by the built-in backend)."""
 
-    scenes_dir: str = "data/scene_datasets"  # an episode's scene_id is relative to this
-    scene_dataset_config: str = ""  # path of the *.scene_dataset_config.json; "" = the episode's own
-    gpu_device_id: int = 0  # CUDA/EGL device that renders
-    recompute_navmesh: bool = False  # rebuild the navmesh for the agent's radius and height at load
+    scenes_dir: str  # an episode's scene_id is relative to this
+    scene_dataset_config: str  # path of the *.scene_dataset_config.json; "" = the episode's own
+    gpu_device_id: int  # CUDA/EGL device that renders
+    recompute_navmesh: bool  # rebuild the navmesh for the agent's radius and height at load
 
 
 @dataclass(frozen=True)
 class SimulatorParams:
     """Hyper-parameters of the task's simulator (``simulator:`` and ``agent:`` config sections)."""
 
-    backend: str = "builtin"  # "builtin" | "habitat_sim"
-    turn_angle: float = 30.0  # degrees per turn_left / turn_right (IIN benchmark; the paper's text says 25)
-    forward_step: float = 0.25  # metres per move_forward
-    allow_sliding: bool = False  # habitat's allow_sliding: slide along obstacles instead of stopping
-    success_distance: float = 0.1  # metres; success = STOP with distance_to_goal below this
-    max_steps: int = 1000  # actions per episode, STOP included
-    agent_radius: float = 0.17  # metres, the agent's cylinder (collisions)
-    agent_height: float = 1.41  # metres
-    sensor_height: float = 1.31  # metres, camera above the floor
-    collision_substep: float = 0.01  # metres; built-in backend: move_forward is checked every this far
-    sensor: SensorParams = SensorParams()
-    habitat: HabitatParams = HabitatParams()
+    backend: str  # "builtin" | "habitat_sim"
+    turn_angle: float  # degrees per turn_left / turn_right (IIN benchmark; the paper's text says 25)
+    forward_step: float  # metres per move_forward
+    allow_sliding: bool  # habitat's allow_sliding: slide along obstacles instead of stopping
+    success_distance: float  # metres; success = STOP with distance_to_goal below this
+    max_steps: int  # actions per episode, STOP included
+    agent_radius: float  # metres, the agent's cylinder (collisions)
+    agent_height: float  # metres
+    sensor_height: float  # metres, camera above the floor
+    collision_substep: float  # metres; built-in backend: move_forward is checked every this far
+    sensor: SensorParams
+    habitat: HabitatParams
 
     def __post_init__(self) -> None:
         if self.backend not in ("builtin", "habitat_sim"):

@@ -1,11 +1,13 @@
 """The world stage: synthetic HM3D-like scenes and their IIN episodes.
 
-    python -m steps.world scene    --split val --scene <SceneID> --out-dir DIR [config args]
-    python -m steps.world episodes --split val --scene <SceneID> --scene-dir DIR --out FILE.json.gz
-                                   --topdown PNG --goal-sheet PNG [config args]
+    python -m steps.world scene    --split val --scene <SceneID> [--index I] --out-dir DIR [config args]
+    python -m steps.world episodes --split val --scene <SceneID> [--index I] [--episodes N]
+                                   --scene-dir DIR --out FILE.json.gz --topdown PNG --goal-sheet PNG [config args]
     python -m steps.world index    --out {split}.json.gz
 
-Config args: ``--config-json`` (what the rules pass) or ``--configfile FILE.. [--variant V]``.
+Config args: ``--config-json`` (what the rules pass: only the keys the job reads, so ``--index``,
+the scene's position in its split, and ``--episodes``, its split's episode count, come as
+arguments) or ``--configfile FILE.. [--variant V]`` (the split's entry gives both).
 """
 
 from __future__ import annotations
@@ -20,11 +22,11 @@ import numpy as np
 from .. import config as cfg
 from ..cli import add_config_arguments, resolve_config, setup_logging
 from ..datasets.iin import SceneEpisodes, write_scene_episodes, write_split_index
-from ..render.gl import MeshRenderer
+from .render import MeshRenderer
 from .episodes import coverage, make_episodes, make_goals
 from .figures import contact_sheet, topdown_map
 from .files import ScenePaths, goal_objects, load_mesh_objects, load_metadata, write_scene
-from .furniture import GOAL_CATEGORIES
+from ..datasets.iin import GOAL_CATEGORIES
 from .navgrid import NavGrid, build_navgrid
 from .params import episode_params, navgrid_params, scene_params
 from .scene import Scene, generate_scene
@@ -43,9 +45,18 @@ def scene_dataset_config_path(config: dict) -> str:
     return f"./data/scene_datasets/{dataset}/{dataset}.scene_dataset_config.json"
 
 
-def build_scene(config: dict, split: str, name: str) -> tuple[Scene, NavGrid, int]:
-    """The furnished scene and its navigation grid (pure function of the config)."""
-    index = cfg.scene_index(config, split, name)
+def resolve_index(config: dict, split: str, name: str, index: int | None) -> int:
+    """The scene's index in its split: given (and checked against its name), or from the split's entry."""
+    if index is None:
+        return cfg.scene_index(config, split, name)
+    if cfg.scene_name(config, split, index) != name:
+        raise ValueError(f"scene {name} is not scene {index} of split {split} "
+                         f"(that is {cfg.scene_name(config, split, index)})")
+    return index
+
+
+def build_scene(config: dict, split: str, name: str, index: int) -> tuple[Scene, NavGrid, int]:
+    """The furnished scene and its navigation grid (pure function of the config and the index)."""
     low, high = config["world"]["scene"]["navigable_m2"]
     areas = []
     for attempt in range(MAX_SCENE_ATTEMPTS):
@@ -64,15 +75,15 @@ def build_scene(config: dict, split: str, name: str) -> tuple[Scene, NavGrid, in
     )
 
 
-def build_episodes(config: dict, split: str, name: str, paths: ScenePaths) -> tuple[SceneEpisodes, MeshRenderer]:
-    """Goals and episodes of a written scene, rendered from its .glb."""
+def build_episodes(config: dict, split: str, name: str, index: int, count: int, paths: ScenePaths
+                   ) -> tuple[SceneEpisodes, MeshRenderer]:
+    """Goals and ``count`` episodes of a written scene, rendered from its .glb."""
     params = episode_params(config)
     metadata = load_metadata(paths.scene_json)
     grid = NavGrid.load(paths.navgrid)
     renderer = MeshRenderer(load_mesh_objects(paths.glb))
-    rng = np.random.default_rng(cfg.scene_seed(config, split, cfg.scene_index(config, split, name)) ^ 0x5EED)
+    rng = np.random.default_rng(cfg.scene_seed(config, split, index) ^ 0x5EED)
     goals = make_goals(rng, name, goal_objects(metadata, GOAL_CATEGORIES), grid, renderer, params)
-    count = config["world"]["splits"][split]["episodes_per_scene"]
     episodes = make_episodes(rng, scene_id_path(config, split, name), scene_dataset_config_path(config), goals, grid, count, params)
     return SceneEpisodes(goals, episodes), renderer
 
@@ -81,7 +92,8 @@ def _cmd_scene(args: argparse.Namespace) -> None:
     log = setup_logging(args.log)
     config = resolve_config(args)
     start = time.perf_counter()
-    scene, grid, seed = build_scene(config, args.split, args.scene)
+    index = resolve_index(config, args.split, args.scene, args.index)
+    scene, grid, seed = build_scene(config, args.split, args.scene, index)
     write_scene(ScenePaths(args.out_dir, args.scene), scene, grid, seed)
     counts: dict[str, int] = {}
     for o in scene.objects:
@@ -96,7 +108,9 @@ def _cmd_episodes(args: argparse.Namespace) -> None:
     config = resolve_config(args)
     start = time.perf_counter()
     paths = ScenePaths(args.scene_dir, args.scene)
-    content, renderer = build_episodes(config, args.split, args.scene, paths)
+    index = resolve_index(config, args.split, args.scene, args.index)
+    wanted = args.episodes if args.episodes is not None else config["world"]["splits"][args.split]["episodes_per_scene"]
+    content, renderer = build_episodes(config, args.split, args.scene, index, wanted, paths)
     write_scene_episodes(args.out, content)
     metadata = load_metadata(paths.scene_json)
     topdown_map(args.topdown, metadata, NavGrid.load(paths.navgrid), content)
@@ -113,7 +127,6 @@ def _cmd_episodes(args: argparse.Namespace) -> None:
     log.info("scene %s: %d goals, %d image goals, %d episodes %s, %.1f s", args.scene, len(content.goals),
              sum(len(g.image_goals) for g in content.goals.values()), len(content.episodes), per_category,
              time.perf_counter() - start)
-    wanted = config["world"]["splits"][args.split]["episodes_per_scene"]
     if len(content.episodes) < wanted:
         log.warning("scene %s: only %d of %d episodes could be made", args.scene, len(content.episodes), wanted)
 
@@ -129,12 +142,15 @@ def main(argv: list[str] | None = None) -> int:
     p = sub.add_parser("scene", help="generate one scene's mesh, annotations and navigation grid")
     p.add_argument("--split", required=True)
     p.add_argument("--scene", required=True, help="SceneID (see steps.config.scene_names)")
+    p.add_argument("--index", type=int, help="the scene's index in its split (default: from the config's split entry)")
     p.add_argument("--out-dir", type=Path, required=True)
     add_config_arguments(p)
     p.set_defaults(func=_cmd_scene)
     p = sub.add_parser("episodes", help="generate one scene's goals, image goals and episodes")
     p.add_argument("--split", required=True)
     p.add_argument("--scene", required=True)
+    p.add_argument("--index", type=int, help="the scene's index in its split (default: from the config's split entry)")
+    p.add_argument("--episodes", type=int, help="episodes to make (default: the split's episodes_per_scene)")
     p.add_argument("--scene-dir", type=Path, required=True)
     p.add_argument("--out", type=Path, required=True)
     p.add_argument("--topdown", type=Path, required=True)

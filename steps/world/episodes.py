@@ -21,9 +21,9 @@ from dataclasses import dataclass
 import numpy as np
 from tqdm import tqdm
 
-from ..datasets.iin import Episode, Goal, ImageGoal, SceneEpisodes, ViewPoint
+from ..datasets.iin import Episode, Goal, ImageGoal, ViewPoint
 from ..geometry import look_at_rotation, matrix_to_quat, pose_matrix, quat_from_yaw
-from ..render.gl import MeshRenderer
+from .render import MeshRenderer
 from .navgrid import NavGrid
 
 AGENT_SENSOR_HFOV = 42.0  # degrees, the IIN v3 agent camera (480 wide x 640 tall)
@@ -32,22 +32,22 @@ AGENT_SENSOR_ASPECT = 480 / 640  # width / height
 
 @dataclass(frozen=True)
 class EpisodeParams:
-    image_goals_per_object: int = 4
-    image_goal_candidates: int = 100
-    image_size: int = 512
-    hfov_range: tuple[int, int] = (60, 120)
-    camera_height_range: tuple[float, float] = (0.8, 1.5)
-    camera_distance_range: tuple[float, float] = (0.5, 2.0)
-    yaw_jitter_deg: float = 5.0
-    min_object_coverage: float = 0.7
-    frame_coverage_base: float = 0.02
-    frame_coverage_slope: float = 0.0232
-    view_point_spacing: float = 0.1
-    view_point_radius: float = 1.0
-    view_point_iou_size: int = 64
-    geodesic_range: tuple[float, float] = (1.0, 30.0)
-    min_geodesic_ratio: float = 1.05
-    sensor_height: float = 1.31  # metres, the agent camera above the floor
+    image_goals_per_object: int
+    image_goal_candidates: int
+    image_size: int
+    hfov_range: tuple[int, int]
+    camera_height_range: tuple[float, float]
+    camera_distance_range: tuple[float, float]
+    yaw_jitter_deg: float
+    min_object_coverage: float
+    frame_coverage_base: float
+    frame_coverage_slope: float
+    view_point_spacing: float
+    view_point_radius: float
+    view_point_iou_size: int
+    geodesic_range: tuple[float, float]
+    min_geodesic_ratio: float
+    sensor_height: float  # metres, the agent camera above the floor
 
 
 @dataclass

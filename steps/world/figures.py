@@ -2,14 +2,14 @@
 
 from __future__ import annotations
 
-import os
 from pathlib import Path
 
 import cv2
 import numpy as np
 
+from ..atomic import atomic_path
 from ..datasets.iin import SceneEpisodes
-from .furniture import GOAL_CATEGORIES
+from ..datasets.iin import GOAL_CATEGORIES
 from .navgrid import NavGrid
 
 CATEGORY_COLOURS = {
@@ -18,9 +18,8 @@ CATEGORY_COLOURS = {
 
 
 def _save(fig, path: Path) -> None:
-    tmp = Path(path).with_name(Path(path).name + ".tmp.png")
-    fig.savefig(tmp, dpi=110, bbox_inches="tight")
-    os.replace(tmp, path)
+    with atomic_path(path) as tmp:
+        fig.savefig(tmp, dpi=110, bbox_inches="tight")
 
 
 def topdown_map(path: Path, metadata: dict, grid: NavGrid, content: SceneEpisodes | None) -> None:
@@ -81,6 +80,5 @@ def contact_sheet(path: Path, tiles: list[tuple[np.ndarray, str]], columns: int 
             y, x = r * (tile + 22), c * tile
             canvas[y : y + tile, x : x + tile] = cv2.resize(image, (tile, tile), interpolation=cv2.INTER_AREA)
             cv2.putText(canvas, caption[:30], (x + 3, y + tile + 15), cv2.FONT_HERSHEY_SIMPLEX, 0.42, (0, 0, 0), 1, cv2.LINE_AA)
-    tmp = Path(path).with_name(Path(path).name + ".tmp.png")
-    cv2.imwrite(str(tmp), cv2.cvtColor(canvas, cv2.COLOR_RGB2BGR))
-    os.replace(tmp, path)
+    with atomic_path(path) as tmp:
+        cv2.imwrite(str(tmp), cv2.cvtColor(canvas, cv2.COLOR_RGB2BGR))

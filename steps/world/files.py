@@ -11,13 +11,13 @@ from __future__ import annotations
 
 import colorsys
 import json
-import os
 from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 
-from ..render.gl import MeshObject
+from ..atomic import atomic_path
+from .render import MeshObject
 from .episodes import GoalObject
 from .glb import GlbObject, read_glb, write_glb
 from .navgrid import NavGrid
@@ -84,9 +84,8 @@ def read_semantic_txt(path: Path) -> dict[int, tuple[str, str, int]]:
 
 
 def _write_text(path: Path, text: str) -> None:
-    tmp = Path(path).with_name(Path(path).name + ".tmp")
-    tmp.write_text(text)
-    os.replace(tmp, path)
+    with atomic_path(path) as tmp:
+        tmp.write_text(text)
 
 
 def scene_metadata(scene: Scene, seed: int) -> dict:

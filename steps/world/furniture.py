@@ -16,7 +16,6 @@ import numpy as np
 from . import textures as tex
 from .mesh import Primitive, bounds_of, box, ellipsoid, frustum
 
-GOAL_CATEGORIES = ("chair", "sofa", "plant", "bed", "toilet", "tv_monitor")
 CLUTTER_CATEGORIES = ("table", "desk", "cabinet", "shelf", "rug", "picture")
 
 RICH_TEXTURE = 512  # pixels, surfaces that make an instance recognisable

@@ -18,6 +18,7 @@ from pathlib import Path
 import cv2
 import numpy as np
 
+from ..atomic import atomic_path
 from .mesh import Primitive
 
 _GLB_MAGIC = 0x46546C67
@@ -113,15 +114,12 @@ def write_glb(path: Path, objects: list[GlbObject], jpeg_quality: int = 92) -> N
     json_bytes = json.dumps(document, separators=(",", ":")).encode()
     json_bytes += b" " * (-len(json_bytes) % 4)
     total = 12 + 8 + len(json_bytes) + 8 + len(blob)
-    path = Path(path)
-    tmp = path.with_name(path.name + ".tmp")
-    with open(tmp, "wb") as f:
+    with atomic_path(path) as tmp, open(tmp, "wb") as f:
         f.write(struct.pack("<III", _GLB_MAGIC, 2, total))
         f.write(struct.pack("<II", len(json_bytes), _CHUNK_JSON))
         f.write(json_bytes)
         f.write(struct.pack("<II", len(blob), _CHUNK_BIN))
         f.write(bytes(blob))
-    tmp.replace(path)
 
 
 def read_glb(path: Path) -> list[GlbObject]:

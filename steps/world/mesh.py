@@ -164,10 +164,6 @@ def transformed(primitive: Primitive, yaw: float, translation: tuple[float, floa
     )
 
 
-def with_material(primitive: Primitive, material: int) -> Primitive:
-    return Primitive(primitive.positions, primitive.normals, primitive.uvs, primitive.indices, material)
-
-
 def bounds_of(primitives: list[Primitive]) -> tuple[np.ndarray, np.ndarray]:
     """Axis-aligned bounds (min [3], max [3]) of several primitives."""
     lows, highs = zip(*(p.bounds() for p in primitives))

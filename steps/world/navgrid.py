@@ -21,15 +21,16 @@ import cv2
 import numpy as np
 from scipy import ndimage
 
+from ..atomic import atomic_path
 from .mesh import Primitive
 
 
 @dataclass(frozen=True)
 class NavGridParams:
-    cell: float = 0.05  # metres
-    agent_radius: float = 0.17  # metres
-    agent_height: float = 1.41  # metres
-    obstacle_min_height: float = 0.05  # metres above the floor; lower geometry (rugs) is walkable
+    cell: float  # metres
+    agent_radius: float  # metres
+    agent_height: float  # metres
+    obstacle_min_height: float  # metres above the floor; lower geometry (rugs) is walkable
 
 
 @dataclass
@@ -113,18 +114,16 @@ class NavGrid:
     # -- files -------------------------------------------------------------------
     def save(self, path: Path) -> None:
         """Write an ``.npz`` (see docs/formats.md) through a temporary file."""
-        path = Path(path)
-        tmp = path.with_name(path.name + ".tmp.npz")
-        np.savez_compressed(
-            tmp,
-            navigable=self.navigable,
-            obstacles=self.obstacles if self.obstacles is not None else np.zeros(self.shape, bool),
-            origin=np.array([self.origin_x, self.origin_z]),
-            cell=np.array(self.cell),
-            floor_height=np.array(self.floor_height),
-            agent_radius=np.array(self.agent_radius),
-        )
-        tmp.replace(path)
+        with atomic_path(path) as tmp:
+            np.savez_compressed(
+                tmp,
+                navigable=self.navigable,
+                obstacles=self.obstacles if self.obstacles is not None else np.zeros(self.shape, bool),
+                origin=np.array([self.origin_x, self.origin_z]),
+                cell=np.array(self.cell),
+                floor_height=np.array(self.floor_height),
+                agent_radius=np.array(self.agent_radius),
+            )
 
     @classmethod
     def load(cls, path: Path) -> "NavGrid":
@@ -146,7 +145,7 @@ class NavGrid:
             raise ValueError(f"navigation grid {path} is not a readable .npz file: {error}") from error
 
 
-def _fill_triangles(mask: np.ndarray, tri_xz: np.ndarray) -> None:
+def fill_triangles(mask: np.ndarray, tri_xz: np.ndarray) -> None:
     """Rasterise triangles [F, 3, 2] given in (fractional) cell coordinates (col, row) into ``mask``."""
     if len(tri_xz) == 0:
         return
@@ -179,12 +178,12 @@ def build_navgrid(
         return np.concatenate(tris) if tris else np.zeros((0, 3, 2))
 
     floor = np.zeros((rows, cols), np.uint8)
-    _fill_triangles(floor, to_cells(floor_parts, lambda t: np.abs(t[..., 1] - floor_height).max(axis=1) < 0.05))
+    fill_triangles(floor, to_cells(floor_parts, lambda t: np.abs(t[..., 1] - floor_height).max(axis=1) < 0.05))
     floor = cv2.erode(floor, np.ones((3, 3), np.uint8))  # cells whose centre is safely inside
 
     lo, hi = floor_height + params.obstacle_min_height, floor_height + params.agent_height
     obstacles = np.zeros((rows, cols), np.uint8)
-    _fill_triangles(obstacles, to_cells(obstacle_parts, lambda t: (t[..., 1].max(axis=1) >= lo) & (t[..., 1].min(axis=1) <= hi)))
+    fill_triangles(obstacles, to_cells(obstacle_parts, lambda t: (t[..., 1].max(axis=1) >= lo) & (t[..., 1].min(axis=1) <= hi)))
 
     # A cell is blocked when an obstacle lies within the agent radius of its centre.
     r = params.agent_radius / params.cell

@@ -15,7 +15,8 @@ import numpy as np
 from scipy import ndimage
 
 from . import textures as tex
-from .furniture import BUILDERS, GOAL_CATEGORIES, ObjectModel, build_table, build_tv_monitor
+from ..datasets.iin import GOAL_CATEGORIES
+from .furniture import BUILDERS, ObjectModel, build_table, build_tv_monitor
 from .layout import FloorPlan, Room, Wall, generate_floor_plan
 from .mesh import Primitive, bounds_of, box, surface_area, transformed
 
@@ -28,13 +29,13 @@ PLACEMENT_CELL = 0.05  # metres, the grid that keeps furniture apart and the flo
 class SceneParams:
     """Hyper-parameters of one floor, from the ``world.scene`` config section."""
 
-    area_m2: tuple[float, float] = (60.0, 170.0)  # floor area drawn, m^2
-    rooms: tuple[int, int] = (4, 7)
-    wall_height: float = 2.6  # metres
-    door_width: float = 1.0  # metres
-    chairs_per_dining_table: tuple[int, int] = (4, 6)
-    clearance: float = 0.45  # metres of free floor kept between furniture where the agent must pass
-    agent_radius: float = 0.17  # metres
+    area_m2: tuple[float, float]  # floor area drawn, m^2
+    rooms: tuple[int, int]
+    wall_height: float  # metres
+    door_width: float  # metres
+    chairs_per_dining_table: tuple[int, int]
+    clearance: float  # metres of free floor kept between furniture where the agent must pass
+    agent_radius: float  # metres
 
 
 @dataclass
@@ -70,13 +71,6 @@ class Scene:
 
     def goal_objects(self) -> list[SceneObject]:
         return [o for o in self.objects if o.is_goal]
-
-    def object_by_id(self, object_id: int) -> SceneObject:
-        for o in self.objects:
-            if o.object_id == object_id:
-                return o
-        raise KeyError(f"scene {self.scene_id} has no object {object_id}")
-
 
 # ----------------------------------------------------------------------------- structure
 

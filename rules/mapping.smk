@@ -1,11 +1,11 @@
 # Semantic Gaussian construction: the observation store -> Semantic Gaussian checkpoint per scene,
 # its 3DGS PLY export, and the held-out rendering-quality table and figure (docs/mapping.md).
+# It reads the observation store only.
 
 
-rule fit_semantic_gaussians:
+rule mapping:
     input:
         observations="results/{split}/{scene}/observations.h5",
-        scene_json=f"{SCENES}/{{split}}/{{scene}}/{{scene}}.scene.json",
     output:
         checkpoint="results/{split}/{scene}/{variant}/gaussians.pt",
         ply="results/{split}/{scene}/{variant}/gaussians.ply",
@@ -13,18 +13,18 @@ rule fit_semantic_gaussians:
         figure=report("results/{split}/{scene}/{variant}/map_quality.png", category="Mapping", subcategory="{split}"),
         stats="results/{split}/{scene}/{variant}/map_stats.json",
     params:
-        config_json=lambda wildcards: stage_json("map", wildcards.variant),
+        config_json=variant_json("mapping"),
     threads: 2
     resources:
         mem_mb=6000,
     conda:
         "envs/gaussnav.yaml"
     log:
-        "logs/map/{split}/{scene}/{variant}.log",
+        "logs/mapping/{split}/{scene}/{variant}.log",
     benchmark:
-        "benchmarks/map/{split}/{scene}/{variant}.tsv"
+        "benchmarks/mapping/{split}/{scene}/{variant}.tsv"
     shell:
-        "python -m steps.mapping --observations {input.observations} --scene-json {input.scene_json} "
+        "python -m steps.mapping --observations {input.observations} "
         "--out-checkpoint {output.checkpoint} --out-ply {output.ply} --quality-csv {output.quality} "
         "--quality-png {output.figure} --stats-json {output.stats} --threads {threads} --no-progress "
         "--config-json {params.config_json:q} 2> {log}"

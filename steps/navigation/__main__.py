@@ -1,6 +1,6 @@
-"""Run an agent over a split's episodes and write the metrics and trajectory tables.
+"""The navigation stage: run an agent over a split's episodes and write the metrics and trajectory tables.
 
-    python -m steps.sim --episodes-root results/world/episodes --split val
+    python -m steps.navigation --episodes-root results/world/episodes --split val
                         --scene-dir results/world/scene_datasets
                         --out-metrics M.csv --out-trajectories T.csv
                         [--scene SceneID ...] [--agent oracle] [--limit N] [--log LOG] [config args]
@@ -18,17 +18,17 @@ import time
 from pathlib import Path
 
 from .. import config as cfg
-from ..agents import AGENTS, make_agent
+from ..agents import AGENTS, AgentContext, make_agent
 from ..cli import add_config_arguments, resolve_config, setup_logging
 from ..datasets.iin import DatasetFormatError, read_split
-from .factory import open_simulator
-from .metrics import summarise
-from .params import simulator_params
+from ..sim.factory import open_simulator
+from ..sim.metrics import summarise
+from ..sim.params import simulator_params
 from .runner import run_episodes, write_table
 
 
 def main(argv: list[str] | None = None) -> int:
-    parser = argparse.ArgumentParser(prog="python -m steps.sim", description=__doc__,
+    parser = argparse.ArgumentParser(prog="python -m steps.navigation", description=__doc__,
                                      formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--episodes-root", type=Path, required=True, help="holds {split}/{split}.json.gz and {split}/content/")
     parser.add_argument("--split", required=True)
@@ -52,7 +52,7 @@ def main(argv: list[str] | None = None) -> int:
         episodes = [e for n in names for e in scenes[n].episodes[: args.limit]]
         start = time.perf_counter()
         metrics, trajectories = run_episodes(
-            episodes, lambda e: open_simulator(params, e, args.scene_dir), lambda sim: make_agent(args.agent, sim))
+            episodes, lambda e: open_simulator(params, e, args.scene_dir), lambda sim: make_agent(args.agent, config, AgentContext(sim)))
         write_table(metrics, args.out_metrics)
         write_table(trajectories, args.out_trajectories)
     except (cfg.ConfigError, ValueError, FileNotFoundError, ImportError, DatasetFormatError) as error:

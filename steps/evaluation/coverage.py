@@ -1,4 +1,9 @@
-"""Ground-truth coverage of an exploration run, measured by the harness (never by the agent).
+"""Evaluation only: ground-truth coverage of an exploration run (never read by the agent or the method).
+
+    python -m steps.evaluation.coverage --observations results/val/<SceneID>/observations.h5 \
+        --glb <scene dir>/<SceneID>.glb --navgrid <scene dir>/<SceneID>.navgrid.npz \
+        --out results/val/<SceneID>/exploration_coverage.json [config args]
+
 
 A navigable cell of the simulator's navigation grid counts as *seen* when it lies inside the
 horizontal field of view of some kept frame, within the sensor's maximum (planar) depth, with a clear line
@@ -9,12 +14,20 @@ is behind it from a camera above it).
 
 from __future__ import annotations
 
+import argparse
 import math
+import sys
+from pathlib import Path
 
 import numpy as np
 
+from .. import config as cfg
+from ..atomic import write_json
+from ..cli import add_config_arguments, resolve_config, setup_logging
+from ..explore.store import ObservationFileError, ObservationReader
+from ..world.files import load_mesh_objects
 from ..world.mesh import Primitive
-from ..world.navgrid import NavGrid, _fill_triangles
+from ..world.navgrid import NavGrid, fill_triangles
 
 
 def occluders_at_height(grid: NavGrid, primitives: list[Primitive], height: float) -> np.ndarray:
@@ -27,7 +40,7 @@ def occluders_at_height(grid: NavGrid, primitives: list[Primitive], height: floa
         if len(t):
             tris.append(np.stack([(t[..., 0] - grid.origin_x) / grid.cell, (t[..., 2] - grid.origin_z) / grid.cell], axis=-1))
     if tris:
-        _fill_triangles(mask, np.concatenate(tris))
+        fill_triangles(mask, np.concatenate(tris))
     return mask.astype(bool)
 
 
@@ -61,8 +74,41 @@ def seen_cells(grid: NavGrid, c2w: np.ndarray, hfov_deg: float, max_depth: float
     return seen
 
 
-def coverage(grid: NavGrid, primitives: list[Primitive], c2w: np.ndarray, hfov_deg: float, max_depth: float) -> float:
+def navigable_coverage(grid: NavGrid, primitives: list[Primitive], c2w: np.ndarray, hfov_deg: float, max_depth: float) -> float:
     """Fraction of the navigable area seen by the frames ``c2w`` [N, 4, 4] of a scene's ``primitives``."""
     camera_height = float(np.median(np.asarray(c2w)[:, 1, 3])) if len(c2w) else grid.floor_height
     seen = seen_cells(grid, c2w, hfov_deg, max_depth, occluders_at_height(grid, primitives, camera_height))
     return float((seen & grid.navigable).sum() / max(1, grid.navigable.sum()))
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(prog="python -m steps.evaluation.coverage", description=__doc__,
+                                     formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("--observations", type=Path, required=True)
+    parser.add_argument("--glb", type=Path, required=True, help="the scene's mesh (true geometry)")
+    parser.add_argument("--navgrid", type=Path, required=True, help="the scene's navigation grid")
+    parser.add_argument("--out", type=Path, required=True, help="JSON: coverage_navigable, navigable_m2, frames")
+    add_config_arguments(parser)
+    args = parser.parse_args(argv)
+    log = setup_logging(args.log)
+    try:
+        sensor = resolve_config(args)["simulator"]["sensor"]
+        with ObservationReader(args.observations) as reader:
+            poses = reader.c2w
+        grid = NavGrid.load(args.navgrid)
+        primitives = [p for o in load_mesh_objects(args.glb) for p in o.primitives]
+        result = {
+            "coverage_navigable": round(navigable_coverage(grid, primitives, poses, sensor["hfov"], sensor["max_depth"]), 4),
+            "navigable_m2": round(grid.navigable_area, 2),
+            "frames": int(len(poses)),
+        }
+        write_json(args.out, result)
+        log.info("%s: %s", args.observations, result)
+    except (cfg.ConfigError, ObservationFileError, ValueError, FileNotFoundError) as error:
+        print(f"error: {error}", file=sys.stderr)
+        return 2
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

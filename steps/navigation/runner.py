@@ -19,12 +19,13 @@ import numpy as np
 import pandas as pd
 from tqdm import tqdm
 
+from ..atomic import atomic_path
 from ..datasets.iin import Episode
 from ..geometry import yaw_from_quat
-from .interface import Action, Agent, Observation, Simulator, view_point_positions
-from .metrics import EpisodeMeasures, EpisodeMetrics
+from ..sim.interface import Action, Agent, Observation, Simulator, view_point_positions
+from ..sim.metrics import EpisodeMeasures, EpisodeMetrics
 
-log = logging.getLogger("steps.sim")
+log = logging.getLogger("steps.navigation")
 
 EPISODE_COLUMNS = ("scene", "episode_id", "object_category", "goal_object_id", "goal_image_id", "geodesic_distance")
 METRIC_COLUMNS = ("distance_to_goal", "success", "spl", "soft_spl", "num_steps", "collisions", "path_length",
@@ -120,11 +121,8 @@ def run_episodes(
 
 def write_table(frame: pd.DataFrame, path: Path) -> None:
     """CSV through a temporary file (so a failed run leaves no half-written table)."""
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    tmp = path.with_name(path.name + ".tmp")
-    frame.to_csv(tmp, index=False, float_format="%.6g")
-    tmp.replace(path)
+    with atomic_path(path) as tmp:
+        frame.to_csv(tmp, index=False, float_format="%.6g")
 
 
 def read_metrics(path: Path) -> pd.DataFrame:

@@ -20,7 +20,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..world.mesh import Primitive
+from .mesh import Primitive
 
 _VERTEX_SHADER = """
 #version 330

@@ -21,13 +21,13 @@ from ..geometry import intrinsics
 
 
 @dataclass(frozen=True)
-class MappingParams:
-    cell: float = 0.05  # metres
-    size_m: float = 40.0  # metres, side of the square map around the start
-    obstacle_band: tuple[float, float] = (0.35, 0.85)  # metres above the floor
-    pixel_stride: int = 4  # use every k-th pixel row and column of the depth image
-    min_depth: float = 0.5  # metres; readings at or below are "too close to tell"
-    max_depth: float = 5.0  # metres; readings at or above are "nothing within range"
+class OccupancyParams:
+    cell: float  # metres
+    size_m: float  # metres, side of the square map around the start
+    obstacle_band: tuple[float, float]  # metres above the floor
+    pixel_stride: int  # use every k-th pixel row and column of the depth image
+    min_depth: float  # metres; readings at or below are "too close to tell"
+    max_depth: float  # metres; readings at or above are "nothing within range"
 
 
 @dataclass
@@ -66,7 +66,7 @@ def back_project(depth: np.ndarray, c2w: np.ndarray, hfov: float, stride: int = 
 class ExplorationMaps:
     """Obstacle and exploration maps updated from one observation at a time."""
 
-    def __init__(self, params: MappingParams, start: np.ndarray, floor_height: float):
+    def __init__(self, params: OccupancyParams, start: np.ndarray, floor_height: float):
         self.params = params
         n = int(math.ceil(params.size_m / params.cell)) | 1
         half = (n // 2) * params.cell
