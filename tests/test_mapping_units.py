@@ -25,6 +25,7 @@ from steps.mapping.params import mapping_params
 from steps.params import ParamsError
 from steps.mapping.ply import PROPERTIES, SH_C0, read_ply, write_ply
 from steps.raster import RasterSettings
+from steps.sim.interface import SemanticObject
 
 C = 7
 
@@ -341,7 +342,7 @@ def _synthetic_store(path, n=6, w=48, h=64):
     """Frames of a box room seen from its centre while turning: depth to the walls of a 4 m box."""
     k = intrinsics(w, h, 60.0)
     with ObservationWriter(path, w, h, 60.0, k, {"scene": "S", "split": "val", "depth_min": 0.5, "depth_max": 5.0}) as wr:
-        wr.set_semantic_objects({})
+        wr.set_semantic_objects({1: SemanticObject(1, "chair", np.zeros(3), np.ones(3))})  # every pixel: id 1
         rng = np.random.default_rng(0)
         for i in range(n):
             c2w = pose_matrix(np.array([0.0, 1.3, 0.0]), quat_from_yaw(0.3 * i))
@@ -359,10 +360,8 @@ def _synthetic_store(path, n=6, w=48, h=64):
 def test_cli_writes_nothing_when_the_optimisation_diverges(tmp_path):
     obs = tmp_path / "obs.h5"
     _synthetic_store(obs)
-    scene = tmp_path / "S.scene.json"
-    scene.write_text(json.dumps({"objects": [{"object_id": 1, "category": "chair"}]}))
     out = tmp_path / "out"
-    args = ["--observations", str(obs), "--scene-json", str(scene), "--out-checkpoint", str(out / "g.pt"),
+    args = ["--observations", str(obs), "--out-checkpoint", str(out / "g.pt"),
             "--out-ply", str(out / "g.ply"), "--quality-csv", str(out / "q.csv"), "--no-progress"]
     small = {"downsample": 2, "iterations": 2, "first_iterations": 2, "final_iterations": 0, "holdout_every": 0}
     assert mapping_main(args + ["--mapping-json", json.dumps({**small, "lr": {"colours": float("nan")}})]) == 3
@@ -382,11 +381,9 @@ def test_cli_writes_nothing_when_the_optimisation_diverges(tmp_path):
 def test_the_same_code_runs_on_cuda(tmp_path):
     obs = tmp_path / "obs.h5"
     _synthetic_store(obs)
-    scene = tmp_path / "S.scene.json"
-    scene.write_text(json.dumps({"objects": [{"object_id": 1, "category": "chair"}]}))
     small = {"downsample": 2, "iterations": 3, "first_iterations": 3, "final_iterations": 3, "holdout_every": 0,
              "device": "cuda"}
-    args = ["--observations", str(obs), "--scene-json", str(scene), "--out-checkpoint", str(tmp_path / "g.pt"),
+    args = ["--observations", str(obs), "--out-checkpoint", str(tmp_path / "g.pt"),
             "--no-progress", "--mapping-json", json.dumps(small)]
     assert mapping_main(args) == 0
     loaded = load_checkpoint(tmp_path / "g.pt")
