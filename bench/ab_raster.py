@@ -47,6 +47,17 @@ def unpack_revision(rev: str, into: Path) -> None:
                 path.write_bytes(archive.extractfile(member).read())
 
 
+def _numba_backend(package: str):
+    """The Numba backend module of a ``steps/raster`` package: ``numba/backend.py``, or
+    ``numba_backend.py`` in revisions from before the ``numba`` subpackage."""
+    try:
+        return importlib.import_module(f"{package}.numba.backend")
+    except ModuleNotFoundError as err:
+        if err.name not in (f"{package}.numba", f"{package}.numba.backend"):
+            raise
+        return importlib.import_module(f"{package}.numba_backend")
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--rev", default="HEAD", help="git revision of the baseline")
@@ -102,8 +113,8 @@ def run(args: argparse.Namespace, tmp: Path, width: int, height: int) -> None:
         step(mod)
     times: dict[str, list[float]] = {name: [] for name in versions}
     phases = {}
-    base_backend = importlib.import_module("raster_base.numba_backend")
-    work_backend = importlib.import_module("steps.raster.numba_backend")
+    base_backend = _numba_backend("raster_base")
+    work_backend = importlib.import_module("steps.raster.numba.backend")
     with base_backend.phase_times() as phases["base"], \
             work_backend.phase_times() as phases["work"]:
         for k in range(args.pairs):

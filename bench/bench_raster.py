@@ -84,7 +84,7 @@ def child(spec: dict) -> dict:
     import torch
 
     from steps.raster import RasterSettings, rasterize
-    from steps.raster.numba_backend import phase_times
+    from steps.raster.numba.backend import phase_times
     from steps.raster.scenes import pinhole_camera, room_scene
 
     if spec["threads"] > 0:

@@ -12,9 +12,10 @@ import pytest
 import torch
 
 from steps.raster import Camera, RasterSettings, label_image, rasterize, scalar_label_image
-from steps.raster import numba_kernels as nk
+from steps.raster.numba.backend import camera_vector, project_splats
+from steps.raster.numba.binning import bin_tiles
+from steps.raster.numba.common import PROJECT_CHUNK, TILE_H, TILE_W, fexp
 from steps.raster.scenes import GaussianScene, pinhole_camera, random_scene, room_scene
-from steps.raster.numba_backend import camera_vector, project_splats
 from tests.conftest import gradcheck_rasterizer
 
 
@@ -239,7 +240,7 @@ def test_float32_gradients_match_finite_differences_of_float64():
 def test_deterministic_and_independent_of_thread_count():
     # More splats than one projection chunk (PROJECT_CHUNK), so that several chunks are counted
     # and placed by different threads.
-    scene = random_scene(2 * nk.PROJECT_CHUNK + 700, n_classes=2, seed=7, width=64)
+    scene = random_scene(2 * PROJECT_CHUNK + 700, n_classes=2, seed=7, width=64)
     cam = pinhole_camera(64, 48)
     before = numba.get_num_threads()
     try:
@@ -291,19 +292,19 @@ def test_semantics_and_label_helpers():
 
 def test_large_room_scene_matches_reference():
     # Several projection chunks: the per-chunk entry counts and offsets of the binning.
-    n = 2 * nk.PROJECT_CHUNK + 1500
+    n = 2 * PROJECT_CHUNK + 1500
     compare_backends(room_scene(n, seed=3, ref_width=96), pinhole_camera(96, 72))
 
 
 def _bin_twin(boxes, visible, depths, n_tiles_x, n_tiles_y):
-    """Slow twin of nk.bin_tiles: every visible splat in every tile its pixel box touches, each
+    """Slow twin of bin_tiles: every visible splat in every tile its pixel box touches, each
     tile sorted by (depth, index); slots splat-major, a splat's tiles in row-major order."""
     tiles = [[] for _ in range(n_tiles_x * n_tiles_y)]
     splat_tiles = [[] for _ in range(len(boxes))]
     for i in np.flatnonzero(visible):
         x0, x1, y0, y1 = (int(b) for b in boxes[i])
-        for ty in range(y0 // nk.TILE_H, y1 // nk.TILE_H + 1):
-            for tx in range(x0 // nk.TILE_W, x1 // nk.TILE_W + 1):
+        for ty in range(y0 // TILE_H, y1 // TILE_H + 1):
+            for tx in range(x0 // TILE_W, x1 // TILE_W + 1):
                 tiles[ty * n_tiles_x + tx].append(i)
                 splat_tiles[i].append(ty * n_tiles_x + tx)
     tile_start = np.cumsum([0] + [len(t) for t in tiles])
@@ -321,7 +322,7 @@ def _bin_twin(boxes, visible, depths, n_tiles_x, n_tiles_y):
 def test_binning_equals_a_slow_twin(threads):
     # Several projection chunks (their per-chunk counts and offsets), equal depths (ties by
     # index), splats outside the image and behind the camera.
-    n, width, height = 3 * nk.PROJECT_CHUNK + 123, 80, 64
+    n, width, height = 3 * PROJECT_CHUNK + 123, 80, 64
     scene = room_scene(n, seed=2, ref_width=width)
     means = scene.means.detach().clone()
     means[::97, 2] = means[5, 2]  # equal depths where the camera looks along z
@@ -334,8 +335,8 @@ def test_binning_equals_a_slow_twin(threads):
                            scene.logit_opacities.detach().numpy().ravel(),
                            scene.colours.detach().numpy(), np.zeros((n, 0), np.float32),
                            camera_vector(cam, torch.float32), width, height, RasterSettings())
-        got = nk.bin_tiles(p.boxes, p.visible, p.depth_keys(), p.n_tiles_x, p.n_tiles_y,
-                           p.counts, p.chunk_entries)
+        got = bin_tiles(p.boxes, p.visible, p.depth_keys(), p.n_tiles_x, p.n_tiles_y,
+                        p.counts, p.chunk_entries)
     finally:
         numba.set_num_threads(before)
     visible, depths = p.visible, p.depths
@@ -348,7 +349,7 @@ def test_binning_equals_a_slow_twin(threads):
 
 def test_memory_is_linear_in_entries_and_pixels():
     # The plan holds O(splats + tile entries + pixels) numbers, never splats x pixels.
-    from steps.raster.numba_backend import build_plan, camera_vector
+    from steps.raster.numba.backend import build_plan, camera_vector
 
     scene = room_scene(20000, seed=1, ref_width=160)
     cam = pinhole_camera(160, 120)
@@ -360,7 +361,7 @@ def test_memory_is_linear_in_entries_and_pixels():
     total = sum(a.size for a in vars(plan).values() if hasattr(a, "size"))
     assert total <= 20 * 20000 + 4 * n_entries + 4 * 160 * 120
     assert n_entries <= 4 * 20000  # one- or two-pixel splats touch few 8 x 32 tiles
-    assert plan.tile_start.shape[0] == -(-160 // nk.TILE_W) * -(-120 // nk.TILE_H) + 1
+    assert plan.tile_start.shape[0] == -(-160 // TILE_W) * -(-120 // TILE_H) + 1
 
 
 def test_camera_gradients_are_refused():
@@ -380,7 +381,7 @@ def test_float32_exp_polynomial_accuracy():
     def fexp_all(x):
         out = np.empty_like(x)
         for i in range(x.shape[0]):
-            out[i] = nk.fexp(x[i])
+            out[i] = fexp(x[i])
         return out
 
     for lo, hi, tol in ((-4.5, 0.0, 1.1e-6), (-5.5, -4.5, 5e-6)):
@@ -392,7 +393,7 @@ def test_float32_exp_polynomial_accuracy():
 
 
 def test_phase_times_cover_every_numba_stage():
-    from steps.raster.numba_backend import phase_times
+    from steps.raster.numba.backend import phase_times
 
     scene = random_scene(50, n_classes=2, seed=5, width=32).parameters()
     cam = pinhole_camera(32, 24)

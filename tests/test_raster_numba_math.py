@@ -1,4 +1,4 @@
-"""The Numba projection's activations (steps.raster.numba_math) against float64 NumPy and PyTorch."""
+"""The Numba projection's activations (steps.raster.numba.math) against float64 NumPy and PyTorch."""
 
 import math
 
@@ -7,7 +7,7 @@ import pytest
 import torch
 from numba import njit
 
-from steps.raster.numba_math import (EXP32_MAX, EXP32_MIN, act_exp, log_sigmoid, sigmoid,
+from steps.raster.numba.math import (EXP32_MAX, EXP32_MIN, act_exp, log_sigmoid, sigmoid,
                                      softmax_rows)
 
 

@@ -1,5 +1,5 @@
-"""The explicit-vector layer (steps.raster.simd) against NumPy, and the rasterizer's one-row-per-
-vector path (machines without AVX-512) against the reference."""
+"""The explicit-vector layer (steps.raster.numba.simd) against NumPy, and the rasterizer's
+one-row-per-vector path (machines without AVX-512) against the reference."""
 
 import json
 import math
@@ -12,9 +12,9 @@ import numba
 import numpy as np
 import pytest
 
-from steps.raster import numba_kernels as nk
-from steps.raster.simd import (vcount, vfill, vfold, vget, vload, vload16, vmin, vselect, vset,
-                               vstore, vstore16, vsum, vsum8)
+from steps.raster.numba import common
+from steps.raster.numba.simd import (vcount, vfill, vfold, vget, vload, vload16, vmin, vselect,
+                                     vset, vstore, vstore16, vsum, vsum8)
 
 REPO = Path(__file__).resolve().parents[1]
 
@@ -90,9 +90,9 @@ def _vector_falloff(dx2, dy2, s, out):
     for j in range(0, dx2.shape[0], 8):
         c = vload(dx2, j)
         r = vload(dy2, j)
-        tc = c * (s * -0.125) + nk._EXP_SHIFT
-        g = nk.falloff(r * (s * -0.125) + tc, c, r, s)
-        vstore(out, j, g * nk.falloff_scale(s))
+        tc = c * (s * -0.125) + common._EXP_SHIFT
+        g = common.falloff(r * (s * -0.125) + tc, c, r, s)
+        vstore(out, j, g * common.falloff_scale(s))
 
 
 def test_vector_falloff_matches_exp():
@@ -121,10 +121,10 @@ def test_vector_falloff_matches_exp():
 _ONE_ROW_CHECK = """
 import json, sys, torch
 sys.path.insert(0, {repo!r})
-from steps.raster import numba_kernels as nk
+from steps.raster.numba import common
 from steps.raster.scenes import pinhole_camera, random_scene
 from tests.test_raster_numba import render_with_grads
-out = {{"rows": nk.ROWS_PER_VECTOR, "errors": {{}}}}
+out = {{"rows": common.ROWS_PER_VECTOR, "errors": {{}}}}
 cam = pinhole_camera(37, 29)
 scene = random_scene(400, n_classes=3, seed=4, width=37)
 ref_img, ref_grads, _ = render_with_grads(scene, cam, "reference")

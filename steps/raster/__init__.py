@@ -14,18 +14,38 @@ Conventions:
   background; depth = sum T_i a_i z_i, silhouette = sum T_i a_i.
 
 Entry point: :func:`rasterize`. Backends: ``"reference"`` (PyTorch, any device), ``"numba"`` (CPU
-kernels), ``"cuda"`` (gsplat or the reference on the GPU); ``"auto"`` picks by device.
-Threads: Numba and PyTorch both use OpenMP thread pools that spin while idle and starve each other
-on few cores; ``OMP_WAIT_POLICY=PASSIVE`` is set here unless the environment already says otherwise
-(it only takes effect if this package is imported before torch and numba start their pools).
+kernels, :mod:`steps.raster.numba`), ``"cuda"`` (gsplat or the reference on the GPU); ``"auto"``
+picks by device.
+
+Threads: Numba and PyTorch share one OpenMP runtime whose idle threads spin and starve each other
+on few cores. Importing this package changes no environment variable: a program's entry point calls
+:func:`configure_threads_env` first, before anything imports torch (the OpenMP runtime reads the
+variable once, when torch loads it). Importing this package does not import torch either: the
+names below are loaded on first use, so that ``from steps.raster import configure_threads_env``
+can come first.
 """
 
+from __future__ import annotations
+
+import importlib
 import os
+from typing import TYPE_CHECKING, Any
 
-os.environ.setdefault("OMP_WAIT_POLICY", "PASSIVE")
+if TYPE_CHECKING:
+    from .api import label_image, rasterize, resolve_backend, scalar_label_image
+    from .types import Backend, Camera, GaussianStats, RasterSettings, RenderOutput
 
-from .api import label_image, rasterize, resolve_backend, scalar_label_image  # noqa: E402
-from .types import Backend, Camera, GaussianStats, RasterSettings, RenderOutput  # noqa: E402
+_LAZY = {
+    "Backend": ".types",
+    "Camera": ".types",
+    "GaussianStats": ".types",
+    "RasterSettings": ".types",
+    "RenderOutput": ".types",
+    "label_image": ".api",
+    "rasterize": ".api",
+    "resolve_backend": ".api",
+    "scalar_label_image": ".api",
+}
 
 __all__ = [
     "Backend",
@@ -33,8 +53,28 @@ __all__ = [
     "GaussianStats",
     "RasterSettings",
     "RenderOutput",
+    "configure_threads_env",
     "label_image",
     "rasterize",
     "resolve_backend",
     "scalar_label_image",
 ]
+
+
+def configure_threads_env(wait_policy: str = "PASSIVE") -> None:
+    """Set ``OMP_WAIT_POLICY`` (default PASSIVE: idle OpenMP threads sleep instead of spinning)
+    unless the environment already sets it. Takes effect only if called before torch is imported
+    (and before Numba's first parallel kernel), i.e. first thing in a program's entry point."""
+    os.environ.setdefault("OMP_WAIT_POLICY", wait_policy)
+
+
+def __getattr__(name: str) -> Any:
+    if name in _LAZY:
+        value = getattr(importlib.import_module(_LAZY[name], __name__), name)
+        globals()[name] = value  # later look-ups skip this function
+        return value
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+
+
+def __dir__() -> list[str]:
+    return sorted(set(globals()) | set(__all__))

@@ -40,7 +40,7 @@ def _render_one(means: Tensor, log_radii: Tensor, logit_opacities: Tensor, colou
     """(colour [H, W, 3], depth [H, W], silhouette [H, W], semantics [H, W, C], n_pixels,
     weight_sum, radii2d of the splats that drew something (0 elsewhere), backend used)."""
     if backend == "numba":
-        from .numba_backend import rasterize_numba
+        from .numba.backend import rasterize_numba
 
         return (*rasterize_numba(means, log_radii, logit_opacities, colours, semantic_logits,
                                  camera, settings), "numba")

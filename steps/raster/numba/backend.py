@@ -18,9 +18,14 @@ import numpy as np
 import torch
 from torch import Tensor
 
-from . import numba_kernels as nk
-from .memory import keep_freed_memory
-from .types import Camera, RasterSettings
+from ..memory import keep_freed_memory
+from ..types import Camera, RasterSettings
+from .backward import backward_tiles
+from .binning import bin_tiles, interleaved_tiles
+from .common import N_BASE, N_GEOM_GRADS, N_TAB, TILE_H, TILE_W, n_project_chunks
+from .forward import forward_tiles
+from .projection import project_and_cull
+from .sums import splat_gradients, sum_stats
 
 
 @dataclass
@@ -110,20 +115,20 @@ def project_splats(means: np.ndarray, log_radii: np.ndarray, logits: np.ndarray,
     n = means.shape[0]
     n_sem = semantic_logits.shape[1]
     dt = means.dtype.type
-    n_tiles_x = -(-width // nk.TILE_W)
-    n_tiles_y = -(-height // nk.TILE_H)
-    n_chunks = nk.n_project_chunks(n)
-    p = Projection(np.empty((n, nk.N_TAB), means.dtype), np.empty((n, 4), np.int32),
+    n_tiles_x = -(-width // TILE_W)
+    n_tiles_y = -(-height // TILE_H)
+    n_chunks = n_project_chunks(n)
+    p = Projection(np.empty((n, N_TAB), means.dtype), np.empty((n, 4), np.int32),
                    np.zeros(n, np.bool_), np.empty(n, means.dtype), np.zeros(n, means.dtype),
                    np.empty(n, means.dtype), np.empty((n, n_sem), means.dtype),
                    np.empty((n_chunks, n_tiles_x * n_tiles_y), np.int64),
                    np.empty(n_chunks + 1, np.int64), n_tiles_x, n_tiles_y)
     if n > 0:
-        nk.project_and_cull(means, log_radii, logits, colours, semantic_logits, cam, width,
-                            height, dt(settings.near), dt(settings.cutoff_sigma),
-                            dt(settings.alpha_min), dt(settings.min_radius2d), p.tab, p.boxes,
-                            p.visible, p.depths, p.radii2d, p.opacities, p.probs, n_tiles_x,
-                            n_tiles_y, p.counts, p.chunk_entries)
+        project_and_cull(means, log_radii, logits, colours, semantic_logits, cam, width,
+                         height, dt(settings.near), dt(settings.cutoff_sigma),
+                         dt(settings.alpha_min), dt(settings.min_radius2d), p.tab, p.boxes,
+                         p.visible, p.depths, p.radii2d, p.opacities, p.probs, n_tiles_x,
+                         n_tiles_y, p.counts, p.chunk_entries)
     return p
 
 
@@ -136,9 +141,9 @@ def build_plan(means: np.ndarray, log_radii: np.ndarray, logits: np.ndarray, col
     p = project_splats(means, log_radii, logits, colours, semantic_logits, cam, width, height,
                        settings)
     t0 = _lap("project", t0)
-    tile_start, entry_splat, splat_start, slot_splat, entry_slot = nk.bin_tiles(
+    tile_start, entry_splat, splat_start, slot_splat, entry_slot = bin_tiles(
         p.boxes, p.visible, p.depth_keys(), p.n_tiles_x, p.n_tiles_y, p.counts, p.chunk_entries)
-    tile_order = nk.interleaved_tiles(p.n_tiles_x * p.n_tiles_y, _threads())
+    tile_order = interleaved_tiles(p.n_tiles_x * p.n_tiles_y, _threads())
     _lap("bin", t0)
     return _Plan(p.tab, p.probs, tile_start, entry_splat, splat_start, slot_splat, entry_slot,
                  tile_order, p.n_tiles_x, p.radii2d, p.opacities)
@@ -208,16 +213,16 @@ class _NumbaRaster(torch.autograd.Function):
         entry_hits = np.zeros(n_entries, np.int32)
         slot_stats = np.zeros((n_entries, 2), np_dtype)  # pixels reached, summed weight
         t0 = time.perf_counter()
-        nk.forward_tiles(plan.tab, plan.probs, plan.tile_start, plan.entry_splat, plan.entry_slot,
-                         plan.tile_order, width, height, plan.n_tiles_x, dt(settings.alpha_max),
-                         dt(settings.alpha_min), dt(settings.transmittance_min), out_colour,
-                         out_depth, out_sem, out_trans, out_last, entry_hits, slot_stats)
+        forward_tiles(plan.tab, plan.probs, plan.tile_start, plan.entry_splat, plan.entry_slot,
+                      plan.tile_order, width, height, plan.n_tiles_x, dt(settings.alpha_max),
+                      dt(settings.alpha_min), dt(settings.transmittance_min), out_colour,
+                      out_depth, out_sem, out_trans, out_last, entry_hits, slot_stats)
         t0 = _lap("forward", t0)
         hits = np.empty(n, np.int32)
         wsum = np.empty(n, np_dtype)
         drawn_radii = np.empty(n, np_dtype)
-        nk.sum_stats(slot_stats, plan.slot_splat, plan.splat_start, plan.radii2d, hits, wsum,
-                     drawn_radii)
+        sum_stats(slot_stats, plan.slot_splat, plan.splat_start, plan.radii2d, hits, wsum,
+                  drawn_radii)
         _lap("stats", t0)
         ctx.plan = plan
         ctx.means = means_np
@@ -250,12 +255,12 @@ class _NumbaRaster(torch.autograd.Function):
         gsem = _grad_array(g_semantics, (height, width, n_sem), np_dtype)
         n_entries = plan.entry_splat.shape[0]
         # Only the slots of entries that reached a pixel are written (and summed).
-        slot_grads = np.empty((n_entries, nk.N_GEOM_GRADS + nk.N_BASE + n_sem), np_dtype)
+        slot_grads = np.empty((n_entries, N_GEOM_GRADS + N_BASE + n_sem), np_dtype)
         t0 = time.perf_counter()
-        nk.backward_tiles(plan.tab, plan.probs, plan.tile_start, plan.entry_splat,
-                          plan.entry_slot, plan.tile_order, width, height, plan.n_tiles_x,
-                          dt(settings.alpha_max), dt(settings.alpha_min), out_trans, out_last,
-                          ctx.entry_hits, gc, gd, gs, gsem, slot_grads)
+        backward_tiles(plan.tab, plan.probs, plan.tile_start, plan.entry_splat,
+                       plan.entry_slot, plan.tile_order, width, height, plan.n_tiles_x,
+                       dt(settings.alpha_max), dt(settings.alpha_min), out_trans, out_last,
+                       ctx.entry_hits, gc, gd, gs, gsem, slot_grads)
         t0 = _lap("backward", t0)
         means, opacities, probs = ctx.means, plan.opacities, plan.probs
         g_means = np.empty_like(means)
@@ -264,9 +269,9 @@ class _NumbaRaster(torch.autograd.Function):
         g_col = np.empty_like(means)
         g_sem = np.empty_like(probs)
         if means.shape[0] > 0:
-            nk.splat_gradients(slot_grads, ctx.slot_stats, plan.slot_splat, plan.splat_start,
-                               means, plan.radii2d, opacities, probs, ctx.cam, dt(settings.near),
-                               g_means, g_lr, g_lo, g_col, g_sem)
+            splat_gradients(slot_grads, ctx.slot_stats, plan.slot_splat, plan.splat_start,
+                            means, plan.radii2d, opacities, probs, ctx.cam, dt(settings.near),
+                            g_means, g_lr, g_lo, g_col, g_sem)
         _lap("gradients", t0)
         shape_lr, shape_lo = ctx.shapes
         return (torch.from_numpy(g_means), torch.from_numpy(g_lr).reshape(shape_lr),
