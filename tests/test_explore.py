@@ -136,17 +136,17 @@ def test_fmm_distance_and_waypoints():
 
 def test_frame_selection_modes():
     poses = [pose_matrix(np.array([0.1 * i, 0, 0]), quat_from_yaw(0.0)) for i in range(10)]
-    every = FrameSelector(KeepParams(mode="every"))
+    every = FrameSelector(KeepParams(mode="every", every_k=1, min_translation=0.4, min_rotation=50.0))
     assert all(every.keep(i, p) for i, p in enumerate(poses))
-    k3 = FrameSelector(KeepParams(mode="every_k", every_k=3))
+    k3 = FrameSelector(KeepParams(mode="every_k", every_k=3, min_translation=0.4, min_rotation=50.0))
     assert [i for i, p in enumerate(poses) if k3.keep(i, p)] == [0, 3, 6, 9]
-    moved = FrameSelector(KeepParams(mode="pose_change", min_translation=0.25, min_rotation=50))
+    moved = FrameSelector(KeepParams(mode="pose_change", every_k=1, min_translation=0.25, min_rotation=50))
     assert [i for i, p in enumerate(poses) if moved.keep(i, p)] == [0, 3, 6, 9]
-    turned = FrameSelector(KeepParams(mode="pose_change", min_translation=1.0, min_rotation=50))
+    turned = FrameSelector(KeepParams(mode="pose_change", every_k=1, min_translation=1.0, min_rotation=50))
     spins = [pose_matrix(np.zeros(3), quat_from_yaw(math.radians(30 * i))) for i in range(6)]
     assert [i for i, p in enumerate(spins) if turned.keep(i, p)] == [0, 2, 4]
     with pytest.raises(ValueError, match="explore.keep.mode"):
-        KeepParams(mode="sometimes")
+        KeepParams(mode="sometimes", every_k=1, min_translation=0.4, min_rotation=50.0)
 
 
 # ----------------------------------------------------------------------------- the stage

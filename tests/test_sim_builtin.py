@@ -9,6 +9,7 @@ import numpy as np
 import pytest
 from scipy import ndimage
 
+from steps import config as cfg
 from steps.datasets.iin import read_split
 from steps.geometry import intrinsics, quat_from_yaw, yaw_from_quat
 from steps.world.render import MeshRenderer
@@ -46,12 +47,14 @@ def test_params_from_config_and_defaults(tiny_world):
     assert (p.turn_angle, p.forward_step, p.allow_sliding, p.success_distance, p.max_steps) == (30.0, 0.25, False, 0.1, 1000)
     assert (p.sensor.width, p.sensor.height, p.sensor.hfov, p.sensor.min_depth, p.sensor.max_depth) == (480, 640, 42.0, 0.5, 5.0)
     assert (p.agent_radius, p.agent_height, p.sensor_height) == (0.17, 1.41, 1.31)
-    q = simulator_params({**tiny_world.config, "simulator": {"turn_angle": 25, "sensor": {"width": 240}}})
+    q = simulator_params(cfg.validate(cfg.merge(tiny_world.config, {"simulator": {"turn_angle": 25, "sensor": {"width": 240}}})))
     assert q.turn_angle == 25 and q.sensor.width == 240 and q.sensor.height == 640
-    with pytest.raises(ValueError, match="simulator.turn_angel"):
-        simulator_params({"simulator": {"turn_angel": 25}})
-    with pytest.raises(ValueError, match="backend"):
-        simulator_params({"simulator": {"backend": "unity"}})
+    with pytest.raises(cfg.ConfigError, match="simulator.*turn_angel"):
+        cfg.validate({"simulator": {"turn_angel": 25}})
+    with pytest.raises(cfg.ConfigError, match="backend"):
+        cfg.validate({"simulator": {"backend": "unity"}})
+    with pytest.raises(ValueError, match="backend"):  # the dataclass's own invariant (for replace())
+        replace(p, backend="unity")
 
 
 def test_is_a_simulator(sim):
