@@ -14,8 +14,12 @@ configfile: os.path.join(workflow.basedir, "config", "config.yaml")
 # Validated once, here: the schema fills every default, checks every variant and names the
 # offending key. Jobs receive only the keys they read (steps/stages.py).
 from steps import config as cfg
+from steps.raster import configure_threads_env
 
 cfg.validate(config, source="Snakemake config")
+# Jobs inherit the environment: OpenMP threads of torch and Numba wait passively on 2 cores (set
+# before any job imports torch; an environment that says otherwise wins).
+configure_threads_env()
 
 
 include: "rules/common.smk"
