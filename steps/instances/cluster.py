@@ -1,0 +1,120 @@
+"""Object instances from the Semantic Gaussians: DBSCAN per goal label over the 3D centres.
+
+For each goal class (label 1..C-1 of the checkpoint), the Gaussians carrying that label whose
+opacity is at least ``opacity_floor`` and whose class probability is at least ``min_class_score``
+are clustered by their centres with scikit-learn's DBSCAN (``eps`` metres, ``min_samples``).
+With ``voxel_size > 0`` the centres are first pooled into cubic voxels (one point per occupied voxel
+at the mean of its centres, weighted by its count), so the cost does not grow with the map's
+density while ``min_samples`` keeps counting Gaussians. Noise points are dropped, then clusters
+with fewer than ``min_gaussians`` Gaussians or whose largest box side is below ``min_extent``.
+
+Instances are numbered 0.. in the checkpoint's class order, then by their smallest member index:
+the same map gives the same instances.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+
+import numpy as np
+from sklearn.cluster import DBSCAN
+
+from .params import InstanceParams
+
+
+@dataclass(frozen=True)
+class Instance:
+    """One object instance: a cluster of same-label Gaussians."""
+
+    id: int
+    category: str
+    label: int  # class index in the checkpoint's ``classes``
+    members: np.ndarray  # int64 [M], ascending indices into the checkpoint's Gaussians
+    centroid: np.ndarray  # float64 [3], mean of the member centres (world, metres)
+    box_min: np.ndarray  # float64 [3], axis-aligned box of the member centres
+    box_max: np.ndarray  # float64 [3]
+
+    @property
+    def gaussian_count(self) -> int:
+        return int(self.members.shape[0])
+
+    @property
+    def extent(self) -> np.ndarray:  # [3] metres
+        return self.box_max - self.box_min
+
+
+@dataclass
+class ClusterStats:
+    """Per category: Gaussians with the label, those clustered, noise, clusters dropped, kept."""
+
+    per_category: dict[str, dict[str, int]] = field(default_factory=dict)
+
+
+def dbscan_labels(points: np.ndarray, eps: float, min_samples: int, voxel_size: float) -> np.ndarray:
+    """DBSCAN cluster label per point ([P] int64, -1 = noise) of ``points`` [P, 3]."""
+    if points.shape[0] == 0:
+        return np.zeros(0, np.int64)
+    if voxel_size > 0:
+        keys = np.floor(points / voxel_size).astype(np.int64)
+        _, first, inverse, counts = np.unique(keys, axis=0, return_index=True, return_inverse=True,
+                                              return_counts=True)
+        inverse = inverse.reshape(-1)
+        sums = np.zeros((counts.shape[0], 3))
+        np.add.at(sums, inverse, points)
+        centres = sums / counts[:, None]
+        # order voxels by their first point, so the cluster numbering follows the input order
+        order = np.argsort(first, kind="stable")
+        rank = np.empty_like(order)
+        rank[order] = np.arange(order.shape[0])
+        model = DBSCAN(eps=eps, min_samples=min_samples).fit(centres[order], sample_weight=counts[order])
+        return model.labels_[rank[inverse]].astype(np.int64)
+    model = DBSCAN(eps=eps, min_samples=min_samples).fit(points)
+    return model.labels_.astype(np.int64)
+
+
+def cluster_instances(means: np.ndarray, opacities: np.ndarray, labels: np.ndarray, class_scores: np.ndarray | None,
+                      classes: Sequence[str], params: InstanceParams) -> tuple[list[Instance], ClusterStats]:
+    """Instances of every goal class (``classes[1:]``; class 0 is background).
+
+    means [N, 3] metres, opacities [N] in [0, 1], labels [N] class indices, class_scores [N, C]
+    (probabilities; None skips the ``min_class_score`` test).
+    """
+    means = np.asarray(means, np.float64)
+    opacities = np.asarray(opacities, np.float64)
+    labels = np.asarray(labels, np.int64)
+    n = means.shape[0]
+    if means.shape != (n, 3) or opacities.shape != (n,) or labels.shape != (n,):
+        raise ValueError(f"cluster_instances: means {means.shape}, opacities {opacities.shape} and labels "
+                         f"{labels.shape} must be [N, 3], [N], [N]")
+    keep = opacities >= params.opacity_floor
+    if class_scores is not None:
+        scores = np.asarray(class_scores, np.float64)
+        own = scores[np.arange(n), np.clip(labels, 0, scores.shape[1] - 1)]
+        keep &= own >= params.min_class_score
+    instances: list[Instance] = []
+    stats = ClusterStats()
+    for label in range(1, len(classes)):
+        category = classes[label]
+        of_label = labels == label
+        idx = np.flatnonzero(of_label & keep)
+        cl = dbscan_labels(means[idx], params.eps, params.min_samples, params.voxel_size)
+        row = {"labelled": int(of_label.sum()), "clustered": int(idx.shape[0]), "noise": int((cl < 0).sum()),
+               "clusters": 0, "dropped_small": 0, "instances": 0}
+        found = []
+        for c in np.unique(cl[cl >= 0]):
+            members = idx[cl == c]  # ascending (idx is)
+            pts = means[members]
+            box_min, box_max = pts.min(axis=0), pts.max(axis=0)
+            row["clusters"] += 1
+            if members.shape[0] < params.min_gaussians or float((box_max - box_min).max()) < params.min_extent:
+                row["dropped_small"] += 1
+                continue
+            found.append((int(members[0]), members, pts.mean(axis=0), box_min, box_max))
+        found.sort(key=lambda f: f[0])
+        for _, members, centroid, box_min, box_max in found:
+            instances.append(Instance(len(instances), category, label, members.astype(np.int64), centroid,
+                                      box_min, box_max))
+        row["instances"] = len(found)
+        stats.per_category[category] = row
+    return instances, stats
