@@ -26,6 +26,7 @@ include: "rules/common.smk"
 include: "rules/world.smk"
 include: "rules/explore.smk"
 include: "rules/mapping.smk"
+include: "rules/instances.smk"
 
 
 rule all:

@@ -144,4 +144,26 @@ mapping:                    # Semantic Gaussian construction (docs/mapping.md); 
       max_size: 640
       device: auto
 
+instances:                  # object instances from the Semantic Gaussians (docs/instances.md)
+  eps: 0.15                 # m, DBSCAN neighbourhood radius over the centres of one label's Gaussians
+  min_samples: 10           # Gaussians within eps for a core point
+  voxel_size: 0.02          # m, centres pooled into voxels before DBSCAN (0 = none)
+  opacity_floor: 0.3        # less opaque Gaussians are not clustered
+  min_class_score: 0.0      # Gaussians whose label's probability is lower are not clustered
+  min_gaussians: 30         # smaller clusters are dropped
+  min_extent: 0.1           # m, clusters whose largest box side is shorter are dropped
+  views:                    # the training frames that see an instance, ranked by a goal-like score
+    max_views: 3            # kept per instance (the paper renders 3)
+    min_pixels: 400         # sensor pixels of the instance a candidate must show
+    stride: 4               # depth sampled every k-th sensor pixel for the instance's mask
+    surface_radius: 0.05    # m, a depth point this near a member is the instance's
+    occlusion_tolerance: 0.05  # m, depth slack of the occlusion test
+    distance_range: [0.5, 2.0] # m, camera-to-centroid distances scored 1 (goal-image distances)
+    distance_falloff: 1.0   # m, decay of the distance factor outside the range
+    target_coverage: 0.1    # frame share at which the area factor saturates
+  evaluation:               # evaluation only, against the semantic sensor's objects (never fed back)
+    min_pixels: 200         # sensor pixels in some frame for a true object to count as seen
+    min_share: 0.5          # share of voting members the matched object must hold
+    merge_share: 0.2        # share that makes an object part of a merge
+
 variants: {}                # name -> overrides of the sections above (see README, "Variants")

@@ -91,12 +91,21 @@ def mapping_targets(split, variant=cfg.BASE_VARIANT):
     ]
 
 
+def instances_targets(split, variant=cfg.BASE_VARIANT):
+    return [
+        stage_path("instances", split, scene, variant, name)
+        for scene in scene_names(split)
+        for name in ("instances.h5", "instances_eval.csv")
+    ]
+
+
 def get_final_targets(wildcards):
     """The furthest real targets of the pipeline: the world of every split, the val exploration,
-    and the val maps of every variant."""
+    and the val maps and instances of every variant."""
     targets = [t for split in config["world"]["splits"] for t in world_targets(split)] if BUILTIN else []
     if EVAL_SPLIT in config["world"]["splits"]:
         targets += explore_targets(EVAL_SPLIT)
         for variant in stages.variants(config):
-            targets += [t for t in mapping_targets(EVAL_SPLIT, variant) if t not in targets]
+            new = mapping_targets(EVAL_SPLIT, variant) + instances_targets(EVAL_SPLIT, variant)
+            targets += [t for t in new if t not in targets]
     return targets

@@ -42,6 +42,7 @@ STAGES: dict[str, Stage] = {s.name: s for s in (
     Stage("explore", ("agent", "simulator", "explore"), ("world_episodes",), shared=True),
     Stage("explore_coverage", ("simulator.sensor",), ("explore",), shared=True),
     Stage("mapping", ("seed", "mapping"), ("explore",)),
+    Stage("instances", ("instances",), ("mapping",)),
 )}
 
 

@@ -26,7 +26,8 @@ def test_dry_run_plans_the_world(tmp_path):
     jobs = planned_jobs(out)
     for rule, count in (("world_scene", scenes), ("world_episodes", scenes), ("world_index", len(config["world"]["splits"]))):
         assert jobs.get(rule) == count, (rule, jobs, out[-2000:])
-    assert jobs["mapping"] == jobs["explore"] == jobs["explore_coverage"] == config["world"]["splits"]["val"]["scenes"]
+    assert (jobs["mapping"] == jobs["instances"] == jobs["explore"] == jobs["explore_coverage"]
+            == config["world"]["splits"]["val"]["scenes"])
     for name in cfg.scene_names(config, "val"):
         assert f"results/world/scene_datasets/synthetic_v1/val/{name}/{name}.glb" in out
 
@@ -118,3 +119,16 @@ def test_a_mapping_variant_plans_only_its_own_map(tiny_map_rule, tiny_world, tmp
     tiny = cfg.merge(cfg.load(cfg.DEFAULT_CONFIG_PATH, [TINY_CONFIG]), yaml.safe_load(open(overlay)))
     assert stages.stage_variant(tiny, "same", "mapping") == cfg.BASE_VARIANT
     assert stages.stage_variant(tiny, "fast", "mapping") == "fast"
+
+
+def test_an_instances_variant_reuses_the_default_map(tiny_map_rule, tiny_world, tmp_path):
+    overlay = _overlay(tmp_path, {"variants": {"wide": {"instances": {"eps": 0.3}},
+                                               "fast": {"mapping": {"iterations": 5}}}})
+    scene_dir = f"results/{tiny_world.split}/{tiny_world.scene}"
+    result = snakemake(tiny_world.root, f"{scene_dir}/wide/instances.h5", "-n", "--configfile", str(TINY_CONFIG), overlay)
+    out = result.stdout + result.stderr
+    assert planned_jobs(out) == {"instances": 1}, out[-3000:]
+    assert f"{scene_dir}/default/gaussians.pt" in out  # the variant's input is the shared map
+    # A mapping variant's instances are its own, from its own map.
+    result = snakemake(tiny_world.root, f"{scene_dir}/fast/instances.h5", "-n", "--configfile", str(TINY_CONFIG), overlay)
+    assert planned_jobs(result.stdout + result.stderr) == {"mapping": 1, "instances": 1}

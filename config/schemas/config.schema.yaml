@@ -229,6 +229,42 @@ properties:
               min_size: {type: integer, minimum: 32, default: 480}
               max_size: {type: integer, minimum: 32, default: 640}
               device: {enum: [auto, cpu, cuda], default: auto}
+  instances:
+    type: object
+    additionalProperties: false
+    default: {}
+    description: Object instances from the Semantic Gaussians and their ranked training views (docs/instances.md)
+    properties:
+      eps: {type: number, exclusiveMinimum: 0, maximum: 2, default: 0.15, description: "metres, DBSCAN neighbourhood radius"}
+      min_samples: {type: integer, minimum: 1, default: 10, description: Gaussians within eps (itself included) for a DBSCAN core point}
+      voxel_size: {type: number, minimum: 0, default: 0.02, description: "metres, voxel pooling of the centres before DBSCAN; 0 = none"}
+      opacity_floor: {type: number, minimum: 0, maximum: 1, default: 0.3, description: less opaque Gaussians are not clustered}
+      min_class_score: {type: number, minimum: 0, maximum: 1, default: 0.0, description: Gaussians whose label's class probability is lower are not clustered}
+      min_gaussians: {type: integer, minimum: 1, default: 30, description: smaller clusters are dropped}
+      min_extent: {type: number, minimum: 0, default: 0.1, description: "metres, clusters whose largest box side is shorter are dropped"}
+      views:
+        type: object
+        additionalProperties: false
+        default: {}
+        description: ranking of the training frames that see an instance
+        properties:
+          max_views: {type: integer, minimum: 1, default: 3, description: views kept per instance (the paper renders 3)}
+          min_pixels: {type: integer, minimum: 1, default: 400, description: sensor pixels of the instance a candidate view must show}
+          stride: {type: integer, minimum: 1, maximum: 64, default: 4, description: depth sampled every stride-th sensor pixel for the mask}
+          surface_radius: {type: number, exclusiveMinimum: 0, default: 0.05, description: "metres, a depth point this near a member is the instance's"}
+          occlusion_tolerance: {type: number, minimum: 0, default: 0.05, description: "metres, depth slack of the occlusion test"}
+          distance_range: {$ref: "#/definitions/range_number", default: [0.5, 2.0], description: "metres, camera-to-centroid distances scored 1"}
+          distance_falloff: {type: number, minimum: 0, default: 1.0, description: "metres, decay of the distance factor outside the range"}
+          target_coverage: {type: number, exclusiveMinimum: 0, maximum: 1, default: 0.1, description: frame share at which the area factor saturates}
+      evaluation:
+        type: object
+        additionalProperties: false
+        default: {}
+        description: evaluation only, against the semantic sensor's objects (never fed back)
+        properties:
+          min_pixels: {type: integer, minimum: 1, default: 200, description: sensor pixels in some frame for a true object to count as seen}
+          min_share: {type: number, minimum: 0, maximum: 1, default: 0.5, description: share of voting members the matched object must hold}
+          merge_share: {type: number, minimum: 0, maximum: 1, default: 0.2, description: share that makes an object part of a merge}
   variants:
     type: object
     default: {}
