@@ -8,8 +8,7 @@ import cv2
 import numpy as np
 
 from ..atomic import atomic_path
-from ..datasets.iin import SceneEpisodes
-from ..datasets.iin import GOAL_CATEGORIES
+from ..datasets.iin import GOAL_CATEGORIES, SceneEpisodes
 from .navgrid import NavGrid
 
 CATEGORY_COLOURS = {
