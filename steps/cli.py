@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+import json
 import logging
 import sys
 from pathlib import Path
@@ -26,6 +27,20 @@ def resolve_config(args: argparse.Namespace) -> dict:
     files = list(args.configfile or [cfg.DEFAULT_CONFIG_PATH])
     loaded = cfg.load(files[0], files[1:])
     return cfg.variant_config(loaded, args.variant)
+
+
+def apply_overrides(config: dict, section: str, text: str | None, flag: str) -> dict:
+    """``config`` with the JSON object ``text`` (a stage's ``--<section>-json`` option) deep-merged
+    over its ``section``, checked against the schema like any config; ``config`` itself if no text."""
+    if not text:
+        return config
+    try:
+        overrides = json.loads(text)
+    except json.JSONDecodeError as error:
+        raise cfg.ConfigError(f"{flag} is not valid JSON: {error}") from error
+    if not isinstance(overrides, dict):
+        raise cfg.ConfigError(f"{flag} must be a JSON object")
+    return cfg.check(cfg.merge(config, {section: overrides}), source=flag)
 
 
 def setup_logging(log_path: Path | None) -> logging.Logger:

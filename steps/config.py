@@ -62,20 +62,32 @@ def _key_path(error) -> str:
     return ".".join(parts) if parts else "(top level)"
 
 
+def _describe(error) -> str:
+    """``key '<path>': <message>``, naming unknown keys by their full dotted path too."""
+    text = f"key '{_key_path(error)}': {error.message}"
+    if error.validator == "additionalProperties" and isinstance(error.instance, dict):
+        known = set(error.schema.get("properties", {}))
+        prefix = [str(p) for p in error.absolute_path]
+        unknown = [".".join(prefix + [str(k)]) for k in sorted(error.instance, key=str) if k not in known]
+        if unknown:
+            text += f" (unknown: {', '.join(unknown)})"
+    return text
+
+
 def validate(config: dict, source: str = "config") -> dict:
     """Validate ``config`` in place (filling defaults) and return it; raises ConfigError."""
     validator_cls = _defaulting_validator()
     validator = validator_cls(_schema())
     errors = sorted(validator.iter_errors(config), key=lambda e: list(e.absolute_path))
     if errors:
-        lines = [f"{source}: key '{_key_path(e)}': {e.message}" for e in errors[:10]]
+        lines = [f"{source}: {_describe(e)}" for e in errors[:10]]
         raise ConfigError("invalid config:\n  " + "\n  ".join(lines))
     for name in config.get("variants", {}):
         effective = merge(config, config["variants"][name])
         effective.pop("variants", None)
         inner = sorted(validator_cls(_schema()).iter_errors(effective), key=lambda e: list(e.absolute_path))
         if inner:
-            lines = [f"{source}: variant '{name}', key '{_key_path(e)}': {e.message}" for e in inner[:10]]
+            lines = [f"{source}: variant '{name}', {_describe(e)}" for e in inner[:10]]
             raise ConfigError("invalid variant:\n  " + "\n  ".join(lines))
     return config
 
@@ -132,7 +144,7 @@ def check(config: dict, source: str = "config") -> dict:
 
     errors = sorted(jsonschema.Draft202012Validator(_schema()).iter_errors(config), key=lambda e: list(e.absolute_path))
     if errors:
-        lines = [f"{source}: key '{_key_path(e)}': {e.message}" for e in errors[:10]]
+        lines = [f"{source}: {_describe(e)}" for e in errors[:10]]
         raise ConfigError("invalid config:\n  " + "\n  ".join(lines))
     return config
 

@@ -14,12 +14,11 @@ written only when asked for. Exit status 2 on bad inputs or config; nothing is w
 from __future__ import annotations
 
 import argparse
-import json
 import sys
 from pathlib import Path
 
 from .. import config as cfg
-from ..cli import add_config_arguments, resolve_config, setup_logging
+from ..cli import add_config_arguments, apply_overrides, resolve_config, setup_logging
 from ..explore.store import ObservationFileError
 from ..mapping.checkpoint import CheckpointError
 from ..params import ParamsError, build
@@ -49,18 +48,13 @@ def main(argv: list[str] | None = None) -> int:
     args = parser.parse_args(argv)
     log = setup_logging(args.log)
     try:
-        config = resolve_config(args)
-        if args.instances_json:
-            overrides = json.loads(args.instances_json)
-            if not isinstance(overrides, dict):
-                raise ValueError("--instances-json must be a JSON object")
-            config = cfg.merge(config, {"instances": overrides})
+        config = apply_overrides(resolve_config(args), "instances", args.instances_json, "--instances-json")
         params = instance_params(config)
         stage_config = {k: config[k] for k in ("seed", "instances") if k in config}
         run_stage(args.checkpoint, args.observations, params,
                   Outputs(args.out, args.evaluation_csv, args.figure), stage_config=stage_config)
     except (cfg.ConfigError, ParamsError, CheckpointError, ObservationFileError, InstancesFileError, ValueError,
-            FileNotFoundError, json.JSONDecodeError) as error:
+            FileNotFoundError) as error:
         log.error("%s", error)
         print(f"error: {error}", file=sys.stderr)
         return 2

@@ -13,12 +13,11 @@ Reads the ``seed`` and the ``mapping:`` config section (defaults in the schema);
 from __future__ import annotations
 
 import argparse
-import json
 import sys
 from pathlib import Path
 
 from .. import config as cfg
-from ..cli import add_config_arguments, resolve_config, setup_logging
+from ..cli import add_config_arguments, apply_overrides, resolve_config, setup_logging
 from ..explore.store import ObservationFileError
 from .construct import MappingDivergedError
 from .params import mapping_params
@@ -51,12 +50,7 @@ def main(argv: list[str] | None = None) -> int:
     if args.threads:
         set_threads(args.threads)
     try:
-        config = resolve_config(args)
-        if args.mapping_json:
-            overrides = json.loads(args.mapping_json)
-            if not isinstance(overrides, dict):
-                raise ValueError("--mapping-json must be a JSON object")
-            config = cfg.check(cfg.merge(config, {"mapping": overrides}), source="--mapping-json")
+        config = apply_overrides(resolve_config(args), "mapping", args.mapping_json, "--mapping-json")
         params = mapping_params(config)
         stage_config = {k: config[k] for k in config if k != "variants"}
         build_map(args.observations, params,
@@ -67,7 +61,7 @@ def main(argv: list[str] | None = None) -> int:
         log.error("%s", error)
         print(f"error: {error}", file=sys.stderr)
         return 3
-    except (cfg.ConfigError, ObservationFileError, ValueError, FileNotFoundError, json.JSONDecodeError) as error:
+    except (cfg.ConfigError, ObservationFileError, ValueError, FileNotFoundError) as error:
         print(f"error: {error}", file=sys.stderr)
         return 2
     return 0
