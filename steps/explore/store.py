@@ -34,7 +34,7 @@ from pathlib import Path
 import h5py
 import numpy as np
 
-from ..atomic import temporary_name
+from ..atomic import fsync_path, temporary_name
 
 FORMAT = "gaussnav-observations"
 FORMAT_VERSION = 2  # 2: /semantic_objects
@@ -112,8 +112,7 @@ class ObservationWriter:
         self.file.attrs["complete"] = True
         self.file.flush()
         self.file.close()
-        with open(self.tmp, "rb+") as f:
-            os.fsync(f.fileno())
+        fsync_path(self.tmp)
         os.replace(self.tmp, self.path)
 
     def abort(self) -> None:
