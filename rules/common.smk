@@ -55,7 +55,6 @@ def get_explore_inputs(wildcards):
     if BUILTIN:
         inputs["glb"] = scene_file(wildcards.split, wildcards.scene, ".glb")
         inputs["navgrid"] = scene_file(wildcards.split, wildcards.scene, ".navgrid.npz")
-        inputs["semantic"] = scene_file(wildcards.split, wildcards.scene, ".semantic.txt")
         inputs["metadata"] = scene_file(wildcards.split, wildcards.scene, ".scene.json")
     return inputs
 
