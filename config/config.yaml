@@ -20,18 +20,27 @@ world:
     door_width: 1.0         # m
     chairs_per_dining_table: [4, 6]
     clearance: 0.45         # m of free floor kept between pieces of furniture
+    copy_share: 0.35        # share of pieces outside sets that are exact copies of an earlier one
+    extra_furniture_per_m2: 0.1   # pieces beyond a room's basics, per m^2 of its floor
+    clutter_per_m2: 1.0     # small annotated objects per m^2 of floor
+    key_piece_attempts: 100 # random poses for a bed/toilet/sofa/TV before a systematic sweep
+    second_bathroom_probability: 0.6  # floors of 5+ rooms
   navgrid:
     cell: 0.05              # m
     obstacle_min_height: 0.05  # m; lower geometry (rugs) is walkable
   episodes:
-    image_goals_per_object: 4
-    image_goal_candidates: 100
+    image_goals_per_object: 12        # the real val_mini's median is 11
+    image_goal_candidates: 300
     image_size: 512         # px, square goal images
     hfov_range: [60, 120]   # deg, integer
     camera_height_range: [0.8, 1.5]   # m above the floor
-    camera_distance_range: [0.5, 2.0] # m from the object centre
+    camera_distance_range: [0.5, 2.0] # m from the object centre, in the floor plane
+    camera_distance_step: 0.5         # m between radii (habitat's 0.5, 1.0, 1.5, 2.0); 0 = any
+    look_at_jitter: 1.0               # aim up to this share of the half FOV off the object centre
     yaw_jitter_deg: 5.0
+    pitch_jitter_deg: 5.0
     min_object_coverage: 0.7
+    max_object_coverage: 0.95         # fully visible views are not kept (the real data has none above 0.94)
     frame_coverage_base: 0.02         # frame_coverage > base + slope * surface_area
     frame_coverage_slope: 0.0232
     view_point_spacing: 0.1           # m grid of view points
@@ -39,6 +48,10 @@ world:
     view_point_iou_size: 64           # px of the small renders scoring view points
     geodesic_range: [1.0, 30.0]       # m from start to the nearest view point
     min_geodesic_ratio: 1.05
+    goal_draw: instance               # a goal uniformly (or: category, then a goal)
+  stats:                    # results/world/tables/world_stats.csv: our splits beside real IIN datasets
+    reference:              # measured by the same code (episode files only); paths from the repository root
+      - {label: real IIN v3 val_mini, episodes: data/reference/iin_hm3d_v3_val_mini, split: val_mini}
 
 agent:
   radius: 0.17              # m

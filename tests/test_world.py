@@ -57,11 +57,14 @@ def test_scene_generation_is_deterministic(default_scene):
 
 
 def test_instances_differ_in_shape_and_texture(default_scene):
+    """Instances of different models differ (exact copies, which share a model, are tested in
+    tests/test_world_hardening.py)."""
     _, _, scene, _, _ = default_scene
-    by_category: dict[str, list] = {}
+    by_category: dict[str, dict] = {}
     for o in scene.goal_objects():
-        by_category.setdefault(o.category, []).append(o)
-    for objects in by_category.values():
+        by_category.setdefault(o.category, {}).setdefault(o.model_id, o)  # one object per model
+    for models in by_category.values():
+        objects = list(models.values())
         for a, b in zip(objects, objects[1:]):
             sa, sb = a.aabb[1] - a.aabb[0], b.aabb[1] - b.aabb[0]
             assert not np.allclose(np.sort(sa), np.sort(sb), atol=1e-3)
@@ -164,17 +167,21 @@ def test_episodes_follow_the_iin_rules(tiny_world):
             assert params.hfov_range[0] <= ig.hfov <= params.hfov_range[1]
             height = ig.position[1] - grid.floor_height
             assert params.camera_height_range[0] <= height <= params.camera_height_range[1]
-            assert params.camera_distance_range[0] <= np.linalg.norm(np.array(ig.position) - goal.position) <= params.camera_distance_range[1]
-            assert ig.object_coverage > params.min_object_coverage
+            # The camera distance is drawn in the floor plane, on the configured radii.
+            horizontal = np.hypot(*(np.array(ig.position) - goal.position)[[0, 2]])
+            assert params.camera_distance_range[0] - 1e-6 <= horizontal <= params.camera_distance_range[1] + 1e-6
+            assert params.min_object_coverage < ig.object_coverage <= params.max_object_coverage
             assert ig.frame_coverage > params.frame_coverage_base + params.frame_coverage_slope * goal.object_surface_area
             frame_cov, object_cov, rgb = coverage(renderer, ig, goal.object_id)
             assert (frame_cov, object_cov) == pytest.approx((ig.frame_coverage, ig.object_coverage), abs=1e-9)
             assert rgb.shape == (512, 512, 3)
-            # Jitter: the camera looks within the configured yaw of the object centre.
+            # Jitter: the camera looks within the aim offset (a share of the half FOV) plus the
+            # configured yaw of the object centre.
             forward = quat_to_matrix(ig.rotation) @ np.array([0, 0, -1.0])
             to_object = goal.position - np.array(ig.position)
             yaw_error = math.degrees(abs(math.atan2(forward[0], forward[2]) - math.atan2(to_object[0], to_object[2])))
-            assert min(yaw_error, 360 - yaw_error) <= params.yaw_jitter_deg + 1e-6
+            bound = params.look_at_jitter * ig.hfov / 2 + params.yaw_jitter_deg
+            assert min(yaw_error, 360 - yaw_error) <= bound + 1e-6
     for episode in content.episodes:
         start = np.array(episode.start_position)
         assert grid.is_navigable(start)

@@ -49,6 +49,11 @@ properties:
           door_width: {type: number, minimum: 0.8, maximum: 2.0, default: 1.0}
           chairs_per_dining_table: {$ref: "#/definitions/range_integer", default: [4, 6]}
           clearance: {type: number, minimum: 0.0, maximum: 1.5, default: 0.45}
+          copy_share: {type: number, minimum: 0.0, maximum: 1.0, default: 0.35, description: "probability that a piece outside a set is an exact copy (mesh and texture) of an earlier one of its kind"}
+          extra_furniture_per_m2: {type: number, minimum: 0.0, maximum: 1.0, default: 0.1, description: pieces beyond a room's basics per m^2 of its floor}
+          clutter_per_m2: {type: number, minimum: 0.0, maximum: 5.0, default: 1.0, description: "small annotated objects (on tops and the floor) per m^2 of floor"}
+          key_piece_attempts: {type: integer, minimum: 1, maximum: 10000, default: 100, description: "random poses tried for a room's key piece (bed, toilet, sofa, TV) before a systematic sweep"}
+          second_bathroom_probability: {type: number, minimum: 0.0, maximum: 1.0, default: 0.6, description: "floors of 5+ rooms: the second smallest room is a bathroom"}
       navgrid:
         type: object
         additionalProperties: false
@@ -61,14 +66,18 @@ properties:
         additionalProperties: false
         default: {}
         properties:
-          image_goals_per_object: {type: integer, minimum: 1, maximum: 200, default: 4}
-          image_goal_candidates: {type: integer, minimum: 1, maximum: 2000, default: 100}
+          image_goals_per_object: {type: integer, minimum: 1, maximum: 200, default: 12}
+          image_goal_candidates: {type: integer, minimum: 1, maximum: 2000, default: 300}
           image_size: {type: integer, minimum: 64, maximum: 2048, default: 512}
           hfov_range: {$ref: "#/definitions/range_integer", default: [60, 120]}
           camera_height_range: {$ref: "#/definitions/range_number", default: [0.8, 1.5]}
-          camera_distance_range: {$ref: "#/definitions/range_number", default: [0.5, 2.0]}
+          camera_distance_range: {$ref: "#/definitions/range_number", default: [0.5, 2.0], description: "m from the object centre in the floor plane"}
+          camera_distance_step: {type: number, minimum: 0.0, maximum: 2.0, default: 0.5, description: "m between the radii drawn (habitat's 0.5, 1.0, 1.5, 2.0); 0 = any distance"}
+          look_at_jitter: {type: number, minimum: 0.0, maximum: 1.0, default: 1.0, description: "share of the half field of view the aim may be off the object centre (uniform, yaw and pitch); 0 = centred as in habitat's generator"}
           yaw_jitter_deg: {type: number, minimum: 0.0, maximum: 45.0, default: 5.0}
+          pitch_jitter_deg: {type: number, minimum: 0.0, maximum: 45.0, default: 5.0}
           min_object_coverage: {type: number, minimum: 0.0, maximum: 1.0, default: 0.7}
+          max_object_coverage: {type: number, minimum: 0.0, maximum: 1.0, default: 0.95, description: "views showing more of the object are not kept (the real IIN data has none above 0.94; our clean meshes read 1.0 for every unoccluded, uncropped view)"}
           frame_coverage_base: {type: number, minimum: 0.0, maximum: 1.0, default: 0.02}
           frame_coverage_slope: {type: number, minimum: 0.0, maximum: 1.0, default: 0.0232}
           view_point_spacing: {type: number, exclusiveMinimum: 0.0, maximum: 1.0, default: 0.1}
@@ -76,6 +85,24 @@ properties:
           view_point_iou_size: {type: integer, minimum: 16, maximum: 512, default: 64}
           geodesic_range: {$ref: "#/definitions/range_number", default: [1.0, 30.0]}
           min_geodesic_ratio: {type: number, minimum: 1.0, maximum: 10.0, default: 1.05}
+          goal_draw: {enum: [instance, category], default: instance, description: "instance: a goal uniformly (episodes per category follow its instances, as in the real data); category: a category uniformly, then a goal"}
+      stats:
+        type: object
+        additionalProperties: false
+        default: {}
+        properties:
+          reference:
+            description: "real episode datasets (habitat's layout: EPISODES/SPLIT/SPLIT.json.gz and content/) measured beside our splits in world_stats.csv"
+            type: array
+            default: []
+            items:
+              type: object
+              additionalProperties: false
+              required: [label, episodes, split]
+              properties:
+                label: {type: string, pattern: "^[A-Za-z0-9 _.()-]+$"}
+                episodes: {type: string, minLength: 1}
+                split: {type: string, pattern: "^[A-Za-z0-9_]+$"}
   agent:
     type: object
     additionalProperties: false

@@ -4,6 +4,8 @@
     python -m steps.world episodes --split val --scene <SceneID> [--index I] [--episodes N]
                                    --scene-dir DIR --out FILE.json.gz --topdown PNG --goal-sheet PNG [config args]
     python -m steps.world index    --out {split}.json.gz
+    python -m steps.world stats    --row LABEL=EPISODES_ROOT:SPLIT[:SCENES_ROOT] [--row ...]
+                                   --csv results/world/tables/world_stats.csv [--markdown FILE.md]
     python -m steps.world goal-views --split train --scene <SceneID> [--index I] --scene-dir DIR
                                    --out classifier_views.h5 [--sheet PNG] [config args]
 
@@ -59,22 +61,31 @@ def resolve_index(config: dict, split: str, name: str, index: int | None) -> int
 
 
 def build_scene(config: dict, split: str, name: str, index: int) -> tuple[Scene, NavGrid, int]:
-    """The furnished scene and its navigation grid (pure function of the config and the index)."""
+    """The furnished scene and its navigation grid (pure function of the config and the index).
+
+    A draw is redrawn (deterministically: the next seed) while it lacks one of the six goal
+    categories or its navigable area is outside ``world.scene.navigable_m2``; the scene's stats
+    list the draws rejected and why.
+    """
     low, high = config["world"]["scene"]["navigable_m2"]
-    areas = []
+    rejected = []
     for attempt in range(MAX_SCENE_ATTEMPTS):
-        # Redraw (deterministically) until the navigable area is in the configured range.
         seed = cfg.scene_seed(config, split, index) + attempt
         scene = generate_scene(name, seed, scene_params(config))
+        if scene.stats["missing_categories"]:
+            rejected.append({"seed": seed, "why": f"lacks {', '.join(scene.stats['missing_categories'])}"})
+            continue
         floors = [p for o in scene.objects if o.category == "floor" for p in o.parts]
         others = [p for o in scene.objects if o.category not in ("floor", "ceiling") for p in o.parts]
         grid = build_navgrid(floors, others, navgrid_params(config))
         if low <= grid.navigable_area <= high:
+            scene.stats["rejected_draws"] = rejected
             return scene, grid, seed
-        areas.append(round(grid.navigable_area, 1))
+        rejected.append({"seed": seed, "why": f"navigable area {grid.navigable_area:.1f} m^2"})
     raise ValueError(
-        f"scene {name}: no draw of {MAX_SCENE_ATTEMPTS} had a navigable area within world.scene.navigable_m2 "
-        f"[{low}, {high}] m^2 (got {areas}); widen navigable_m2 or change area_m2"
+        f"scene {name}: none of {MAX_SCENE_ATTEMPTS} draws held all six goal categories with a navigable area "
+        f"within world.scene.navigable_m2 [{low}, {high}] m^2 (got {[r['why'] for r in rejected]}); "
+        "widen navigable_m2 or change area_m2 / rooms"
     )
 
 
@@ -107,6 +118,11 @@ def _cmd_scene(args: argparse.Namespace) -> None:
     log.info("scene %s (%s, seed %d): %d rooms, %.1f m^2 floor, %.1f m^2 navigable, objects %s, %.1f s",
              args.scene, args.split, seed, len(scene.plan.rooms), scene.plan.area, grid.navigable_area, counts,
              time.perf_counter() - start)
+    stats = scene.stats
+    log.info("scene %s: %d copies; dining sets %s; key pieces not in place %s; fallbacks %s; rejected draws %s",
+             args.scene, stats["copies"],
+             [(d["chairs_placed"], d["chairs_requested"], d["why_short"]) for d in stats["dining_sets"]],
+             [k for k in stats["key_pieces"] if k["object_id"] is None], stats["fallbacks"], stats["rejected_draws"])
 
 
 def _cmd_episodes(args: argparse.Namespace) -> None:
@@ -187,6 +203,20 @@ def _cmd_index(args: argparse.Namespace) -> None:
     write_split_index(args.out)
 
 
+def _cmd_stats(args: argparse.Namespace) -> None:
+    from .stats import DatasetSpec, dataset_row, write_tables
+
+    log = setup_logging(args.log)
+    specs = [DatasetSpec.parse(text) for text in args.row]
+    rows = []
+    for spec in specs:
+        start = time.perf_counter()
+        rows.append(dataset_row(spec))
+        log.info("world stats of %s (%s): %s, %.1f s", spec.label, spec.episodes_root / spec.split, rows[-1],
+                 time.perf_counter() - start)
+    write_tables(rows, args.csv, args.markdown)
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(prog="python -m steps.world", description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     sub = parser.add_subparsers(dest="command", required=True)
@@ -223,10 +253,17 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--out", type=Path, required=True)
     p.add_argument("--log", type=Path)
     p.set_defaults(func=_cmd_index)
+    p = sub.add_parser("stats", help="world statistics of episode datasets (ours and real ones), as CSV and Markdown")
+    p.add_argument("--row", action="append", required=True, metavar="LABEL=EPISODES_ROOT:SPLIT[:SCENES_ROOT]",
+                   help="one dataset per row; SCENES_ROOT (ours: results/world/scene_datasets/<dataset>) adds scene-file columns")
+    p.add_argument("--csv", type=Path, required=True)
+    p.add_argument("--markdown", type=Path)
+    p.add_argument("--log", type=Path)
+    p.set_defaults(func=_cmd_stats)
     args = parser.parse_args(argv)
     try:
         args.func(args)
-    except (cfg.ConfigError, ValueError, FileNotFoundError) as error:
+    except (cfg.ConfigError, ValueError, FileNotFoundError) as error:  # DatasetFormatError is a ValueError
         print(f"error: {error}", file=sys.stderr)
         return 2
     return 0

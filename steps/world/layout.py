@@ -120,6 +120,7 @@ def generate_floor_plan(
     door_width: float,
     min_room_side: float = 2.4,
     drop_corner_probability: float = 0.4,
+    second_bathroom_probability: float = 0.0,
 ) -> FloorPlan:
     """Rooms partitioning a rectangle (possibly an L shape), a spanning tree of doors plus extras."""
     target_area = rng.uniform(*area_range)
@@ -138,7 +139,7 @@ def generate_floor_plan(
     # Centre the floor on the origin.
     cx, cz = width / 2, depth / 2
     rooms = [Room(k, x0 - cx, z0 - cz, x1 - cx, z1 - cz) for k, (x0, z0, x1, z1) in enumerate(leaves)]
-    _assign_kinds(rng, rooms)
+    _assign_kinds(rng, rooms, second_bathroom_probability)
 
     shared = list(_shared_boundaries(rooms))
     candidates = [s for s in shared if s[5] - s[4] >= door_width + 0.8]
@@ -168,15 +169,18 @@ def generate_floor_plan(
     return FloorPlan(rooms, doors, walls)
 
 
-def _assign_kinds(rng: np.random.Generator, rooms: list[Room]) -> None:
+def _assign_kinds(rng: np.random.Generator, rooms: list[Room], second_bathroom_probability: float) -> None:
     by_area = sorted(rooms, key=lambda r: r.area)
     # The smallest room is a bathroom, the largest the living room, the rest drawn in order.
     by_area[0].kind = "bathroom"
     by_area[-1].kind = "living"
     rest = ["dining", "office", "bedroom"]
     rng.shuffle(rest)
-    # Every floor with three rooms or more has a bedroom; a seventh room is a second bathroom.
+    # Every floor with three rooms or more has a bedroom; a seventh room is a second bathroom, and
+    # on floors of five rooms or more the second smallest is one with the given probability.
     rest = ["bedroom"] + rest + ["bathroom", "living"]
+    if len(rooms) >= 5 and rng.random() < second_bathroom_probability:
+        rest = ["bathroom"] + [k for k in rest if k != "bathroom"] + ["dining"]
     for room, kind in zip(by_area[1:-1], rest):
         room.kind = kind
 

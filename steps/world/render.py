@@ -155,6 +155,21 @@ class MeshRenderer:
                 vao = self.ctx.vertex_array(self.program, [(vbo, "3f 3f 2f", "in_position", "in_normal", "in_uv")], ibo)
                 self._draws.append((obj.object_id, vao, gl_textures[material]))
         self._framebuffers: dict[tuple[int, int], object] = {}
+        ids = [obj.object_id for obj in objects if obj.primitives]
+        self._bounds_ids = np.array(ids, np.int64)  # [K]
+        self._bounds_lo = np.array([np.min([p.positions.min(axis=0) for p in obj.primitives], axis=0)
+                                    for obj in objects if obj.primitives]).reshape(-1, 3)  # [K, 3]
+        self._bounds_hi = np.array([np.max([p.positions.max(axis=0) for p in obj.primitives], axis=0)
+                                    for obj in objects if obj.primitives]).reshape(-1, 3)  # [K, 3]
+
+    def objects_between(self, eye: np.ndarray, low: np.ndarray, high: np.ndarray, margin: float = 0.01) -> set[int]:
+        """Ids of every object that could hide part of the box ``[low, high]`` from ``eye``: those whose
+        bounds meet the bounds of the eye and the box (which hold every sight line from the eye to
+        the box). Rendering just these gives the same object-id pixels of the box's objects."""
+        lo = np.minimum(eye, low) - margin
+        hi = np.maximum(eye, high) + margin
+        meet = np.all((self._bounds_lo <= hi) & (self._bounds_hi >= lo), axis=1)
+        return set(int(v) for v in self._bounds_ids[meet])
 
     def _framebuffer(self, width: int, height: int):
         key = (width, height)
