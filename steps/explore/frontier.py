@@ -8,9 +8,21 @@ no reachable frontier remains or the step budget is spent.
 
 Failures handled:
 - a frontier that becomes unreachable or disappears: a new one is chosen every step it is gone;
-- collisions: a blocked forward step marks the cells just ahead as obstacles;
+- paths keep to the middle of gaps: the plan to a frontier is a travel time that slows down within
+  ``COMFORT`` metres (beyond the agent radius) of mapped obstacles;
+- collisions: a blocked forward step marks the cells just ahead as obstacles, and a heading that
+  bumped without moving at a cell is not taken there again;
 - getting stuck (no progress for ``stuck_steps`` steps, or no waypoint): the current goal is
-  blacklisted (a disk of ``blacklist_radius``) and another frontier is chosen.
+  blacklisted (a disk of ``blacklist_radius``) and another frontier is chosen; when the agent made
+  no progress it first backs out along its own path (``ESCAPE_BACK`` metres of it, for at most
+  ``ESCAPE_STEPS`` steps), so that a spot it cannot leave forwards (a narrow gap between pieces of
+  furniture it keeps bumping into) does not blacklist every frontier in turn;
+- tight spots: where the obstacle map dilated by the agent radius and ``obstacle_margin`` leaves no
+  frontier reachable, planning tries the agent radius alone, then ``TIGHT_CLEARANCE`` of it (the
+  map's obstacle cells are coarser than the gaps the agent fits through), for any frontier when
+  the agent is in a pocket (under ``TRAPPED_M2`` reachable) and else only for frontiers of
+  ``LARGE_FRONTIER_CELLS`` or more; the cells the agent's centre has passed always count as
+  traversable, and a heading that bumped without moving at a cell is not taken there again.
 """
 
 from __future__ import annotations
@@ -20,12 +32,21 @@ from dataclasses import dataclass
 
 import cv2
 import numpy as np
+from scipy import ndimage
 
 from ..datasets.iin import Episode
 from ..geometry import yaw_from_quat
-from ..planning.fmm import action_towards, dilate, distance_field, select_waypoint
+from ..planning.fmm import action_towards, dilate, distance_field, heading_error, select_waypoint
 from ..sim.interface import Action, Observation
 from .occupancy import ExplorationMaps, OccupancyParams
+
+ESCAPE_BACK = 0.75  # metres of its own path the agent backs out along when stuck
+ESCAPE_STEPS = 24  # actions an escape may take
+TIGHT_CLEARANCE = 0.5  # share of the agent radius the last planning attempt keeps from mapped obstacles
+TRAPPED_M2 = 6.0  # the agent counts as in a pocket when less floor than this is reachable at its radius
+LARGE_FRONTIER_CELLS = 30  # out of a pocket, the tighter plans go only to frontiers at least this long
+COMFORT = 0.15  # metres beyond the agent radius within which paths to a frontier slow down near obstacles
+MIN_SPEED = 0.25  # the slowest share of speed there (right at an obstacle)
 
 
 @dataclass(frozen=True)
@@ -43,6 +64,24 @@ class ExplorerParams:
     blacklist_radius: float  # metres around an abandoned goal
     initial_spin: bool  # look all around before the first frontier
     blocked_ahead: tuple[float, float] = (0.20, 0.30)  # metres ahead marked after a collision (a constant, not configured)
+
+
+def _downhill_neighbour(field: np.ndarray, cell: tuple[int, int]) -> tuple[int, int] | None:
+    """The 8-neighbour of ``cell`` with the lowest finite distance below the cell's own (a waypoint
+    when no cell of the waypoint ring is in a straight, clear line: a path hugging obstacles)."""
+    r0, c0 = cell
+    best, best_value = None, field[r0, c0]
+    for dr in (-1, 0, 1):
+        for dc in (-1, 0, 1):
+            r, c = r0 + dr, c0 + dc
+            if (dr or dc) and 0 <= r < field.shape[0] and 0 <= c < field.shape[1] and field[r, c] < best_value - 1e-9:
+                best, best_value = (r, c), field[r, c]
+    return best
+
+
+def _yaw_key(yaw: float) -> int:
+    """A heading as a dictionary key: tenths of a degree in [0, 3600)."""
+    return int(round(math.degrees(yaw) * 10)) % 3600
 
 
 class FrontierExplorer:
@@ -63,6 +102,8 @@ class FrontierExplorer:
         self._last_action: str | None = None
         self._progress_anchor: tuple[np.ndarray, int] | None = None
         self._steps = 0
+        self._escape: tuple[tuple[int, int], int] | None = None  # (map cell to back out to, steps left)
+        self._blocked: dict[tuple[int, int], set[int]] = {}  # map cell -> headings (yaw keys) that bumped there
 
     # -- Agent protocol --------------------------------------------------------------------
     def reset(self, episode: Episode | None, observation: Observation) -> None:
@@ -79,6 +120,8 @@ class FrontierExplorer:
         self._last_action = None
         self._progress_anchor = None
         self._steps = 0
+        self._escape = None
+        self._blocked = {}
 
     def act(self, observation: Observation) -> str:
         action = self._decide(observation)
@@ -97,6 +140,10 @@ class FrontierExplorer:
         if obs.collided and self._last_action == Action.MOVE_FORWARD.label:
             self.collisions += 1
             maps.mark_blocked_ahead(position, yaw, p.blocked_ahead[0], p.blocked_ahead[1], p.agent_radius)
+            if len(self.trajectory) > 1 and np.linalg.norm(self.trajectory[-1] - self.trajectory[-2]) < 0.02:
+                # Not a step further: this heading is blocked here; _towards will not repeat it.
+                row, col = maps.frame.world_to_cell(position[0], position[2])
+                self._blocked.setdefault((int(row), int(col)), set()).add(_yaw_key(yaw))
         if obs.depth is not None:
             maps.update(obs.depth, obs.camera_pose, p.hfov)
         maps.mark_visited(position)
@@ -110,27 +157,91 @@ class FrontierExplorer:
         row, col = maps.frame.world_to_cell(position[0], position[2])
         agent_cell = (int(row), int(col))
         window, offset = self._window(agent_cell)
-        traversible = ~dilate(maps.obstacles[window], (p.agent_radius + p.obstacle_margin) / maps.params.cell)
         local_agent = (agent_cell[0] - offset[0], agent_cell[1] - offset[1])
-        # The agent stands where it stands: free its own footprint from the planning dilation.
-        around = np.zeros(traversible.shape, np.uint8)
-        cv2.circle(around, (local_agent[1], local_agent[0]), int(round((p.agent_radius + p.obstacle_margin) / maps.params.cell)), 1, -1)
-        traversible |= around.astype(bool) & ~maps.obstacles[window]
-        traversible[local_agent] = True
+        if self._escape is not None:
+            action = self._escape_step(yaw, window, offset, agent_cell, local_agent)
+            if action is not None:
+                return action
         for _ in range(3):  # choose, and if stuck, abandon and choose again
-            goal = self._choose_goal(traversible, local_agent, window, offset)
-            if goal is None:
+            # Plan with the full obstacle margin; where that leaves the frontier unreachable (the
+            # agent in a tight spot between furniture, a gap narrowed by the map's coarse obstacle
+            # cells), plan with the agent's radius alone, and last with a share of it.
+            # The tighter plans are for getting out of a pocket, or to a large frontier (a room behind a
+            # gap the map narrowed), not for chasing slivers of floor behind furniture.
+            plan, trapped = None, None
+            for level, clearance in enumerate((p.agent_radius + p.obstacle_margin, p.agent_radius,
+                                               TIGHT_CLEARANCE * p.agent_radius)):
+                traversible = self._traversible(window, local_agent, clearance)
+                if level == 1:
+                    trapped = self._reachable_area(traversible, local_agent) < TRAPPED_M2
+                goal = self._choose_goal(traversible, local_agent, window, offset,
+                                         None if level == 0 or trapped else LARGE_FRONTIER_CELLS)
+                if goal is None:
+                    continue
+                goal_mask = np.zeros(traversible.shape, bool)
+                cv2.circle(goal_mask.view(np.uint8), (goal[1], goal[0]), 2, 1, -1)
+                plan = goal, traversible, self._centred_field(traversible, goal_mask, window)
+                if np.isfinite(plan[2][local_agent]):
+                    break
+            if plan is None:
                 self.finished_reason = "no reachable frontier"
                 return Action.STOP.label
-            goal_mask = np.zeros(traversible.shape, bool)
-            cv2.circle(goal_mask.view(np.uint8), (goal[1], goal[0]), 2, 1, -1)
-            field_to_goal = distance_field(traversible, goal_mask, maps.params.cell)
+            goal, traversible, field_to_goal = plan
             waypoint = select_waypoint(field_to_goal, traversible, local_agent, p.waypoint_cells)
-            if waypoint is not None and not self._stuck(position):
-                return action_towards(yaw, local_agent, waypoint, p.turn_angle)
+            if waypoint is None:
+                waypoint = _downhill_neighbour(field_to_goal, local_agent)
+            stuck = waypoint is not None and self._stuck(position)
+            if waypoint is not None and not stuck:
+                return self._towards(yaw, agent_cell, local_agent, waypoint)
             self._abandon(goal, offset)
+            if stuck and self._start_escape():
+                action = self._escape_step(yaw, window, offset, agent_cell, local_agent)
+                if action is not None:
+                    return action
         self.finished_reason = "stuck"
         return Action.STOP.label
+
+    def _centred_field(self, traversible: np.ndarray, goal: np.ndarray, window) -> np.ndarray:
+        """Travel time [h, w] to ``goal`` over ``traversible`` where moving within ``COMFORT`` metres
+        of a mapped obstacle is slower (down to ``MIN_SPEED``): paths keep to the middle of
+        gaps, where discrete steps do not bump. inf where unreachable (as :func:`distance_field`)."""
+        import skfmm
+
+        cell = self.maps.params.cell
+        field = distance_field(traversible, goal, cell)  # the reachable set, and the fallback
+        reachable = np.isfinite(field)
+        if not goal.any() or reachable.sum() <= goal.sum():
+            return field
+        clearance = ndimage.distance_transform_edt(~self.maps.obstacles[window]) * cell
+        speed = np.clip(clearance / (self.params.agent_radius + COMFORT), MIN_SPEED, 1.0)
+        phi = np.ma.MaskedArray(np.where(goal, -1.0, 1.0), mask=~reachable)
+        try:
+            time = skfmm.travel_time(phi, speed, dx=cell)
+        except ValueError:
+            return field
+        values = np.asarray(time.filled(np.inf), np.float64)
+        values[goal] = 0.0
+        values[~reachable | np.ma.getmaskarray(time) & ~goal] = np.inf
+        return values
+
+    def _reachable_area(self, traversible: np.ndarray, local_agent: tuple[int, int]) -> float:
+        """m^2 of ``traversible`` connected to the agent's cell."""
+        labels, _ = ndimage.label(traversible)
+        return float((labels == labels[local_agent]).sum()) * self.maps.params.cell ** 2
+
+    def _traversible(self, window, local_agent: tuple[int, int], clearance: float) -> np.ndarray:
+        """bool [h, w]: window cells at least ``clearance`` metres from the obstacle map, the agent's
+        own footprint (it stands where it stands) and the path its centre has taken (it came that
+        way: a pocket among furniture, which the dilated map closes, stays open behind it)."""
+        maps = self.maps
+        obstacles = maps.obstacles[window]
+        traversible = ~dilate(obstacles, clearance / maps.params.cell)
+        around = np.zeros(traversible.shape, np.uint8)
+        cv2.circle(around, (local_agent[1], local_agent[0]), int(round(clearance / maps.params.cell)), 1, -1)
+        traversible |= around.astype(bool) & ~obstacles
+        traversible |= maps.visited[window]  # where the agent's centre has been, it can be again
+        traversible[local_agent] = True
+        return traversible
 
     def _window(self, agent_cell: tuple[int, int]) -> tuple[tuple[slice, slice], tuple[int, int]]:
         """The explored part of the map plus a margin (FMM on the whole map would be slow)."""
@@ -143,8 +254,9 @@ class FrontierExplorer:
         c1 = min(maps.frame.shape[1], max(cols.max(), agent_cell[1]) + margin + 1)
         return (slice(r0, r1), slice(c0, c1)), (r0, c0)
 
-    def frontier_mask(self, window=None) -> np.ndarray:
-        """Explored free cells 4-adjacent to unexplored cells, in clusters of useful size."""
+    def frontier_mask(self, window=None, min_cells: int | None = None) -> np.ndarray:
+        """Explored free cells 4-adjacent to unexplored cells, in clusters of useful size (at least
+        ``min_cells``, default ``min_frontier_cells``)."""
         maps = self.maps
         window = window or (slice(None), slice(None))
         explored = maps.explored[window]
@@ -160,12 +272,12 @@ class FrontierExplorer:
         frontier = free & touching & ~self.blacklist[window]
         count, labels, stats, _ = cv2.connectedComponentsWithStats(frontier.astype(np.uint8), connectivity=8)
         keep = np.zeros(count, bool)
-        keep[1:] = stats[1:, cv2.CC_STAT_AREA] >= self.params.min_frontier_cells
+        keep[1:] = stats[1:, cv2.CC_STAT_AREA] >= (min_cells or self.params.min_frontier_cells)
         return keep[labels]
 
-    def _choose_goal(self, traversible, local_agent, window, offset) -> tuple[int, int] | None:
+    def _choose_goal(self, traversible, local_agent, window, offset, min_cells: int | None = None) -> tuple[int, int] | None:
         maps = self.maps
-        frontier = self.frontier_mask(window)
+        frontier = self.frontier_mask(window, min_cells)
         if self.goal_cell is not None:
             g = (self.goal_cell[0] - offset[0], self.goal_cell[1] - offset[1])
             inside = 0 <= g[0] < frontier.shape[0] and 0 <= g[1] < frontier.shape[1]
@@ -196,6 +308,63 @@ class FrontierExplorer:
             self._progress_anchor = (np.array(position), self._steps)
             return False
         return self._steps - self._progress_anchor[1] > self.params.stuck_steps
+
+    def _start_escape(self) -> bool:
+        """Set the escape target: the point ``ESCAPE_BACK`` metres back along the agent's path."""
+        if len(self.trajectory) < 2:
+            return False
+        here = self.trajectory[-1]
+        travelled = 0.0
+        for previous, point in zip(reversed(self.trajectory[:-1]), reversed(self.trajectory[1:])):
+            travelled += float(np.linalg.norm(point - previous))
+            if travelled >= ESCAPE_BACK and np.linalg.norm(previous - here) > 0.2:
+                row, col = self.maps.frame.world_to_cell(previous[0], previous[2])
+                self._escape = ((int(row), int(col)), ESCAPE_STEPS)
+                return True
+        return False
+
+    def _escape_step(self, yaw: float, window, offset: tuple[int, int], agent_cell: tuple[int, int],
+                     local_agent: tuple[int, int]) -> str | None:
+        """The next action backing out towards the escape target; None once there, out of steps or blocked."""
+        target, left = self._escape
+        local_target = (target[0] - offset[0], target[1] - offset[1])
+        p = self.params
+        near = math.hypot(local_target[0] - local_agent[0], local_target[1] - local_agent[1]) * self.maps.params.cell
+        inside = 0 <= local_target[0] < window[0].stop - window[0].start and 0 <= local_target[1] < window[1].stop - window[1].start
+        if left <= 0 or near < 0.15 or not inside:
+            self._escape = None
+            return None
+        traversible = self._traversible(window, local_agent, p.agent_radius)
+        goal_mask = np.zeros(traversible.shape, bool)
+        goal_mask[local_target] = True
+        traversible[local_target] = True
+        waypoint = select_waypoint(distance_field(traversible, goal_mask, self.maps.params.cell), traversible,
+                                   local_agent, p.waypoint_cells)
+        if waypoint is None:
+            self._escape = None
+            return None
+        self._escape = (target, left - 1)
+        self._progress_anchor = None  # the escape is progress of its own
+        return self._towards(yaw, agent_cell, local_agent, waypoint)
+
+    def _towards(self, yaw: float, agent_cell: tuple[int, int], local_agent: tuple[int, int], waypoint: tuple[int, int]) -> str:
+        """:func:`action_towards`, except that a heading which bumped without moving at this cell
+        is not taken again: the nearest other heading within 90 degrees of the waypoint's is."""
+        blocked = self._blocked.get(agent_cell)
+        action = action_towards(yaw, local_agent, waypoint, self.params.turn_angle)
+        if not blocked:
+            return action
+        error = heading_error(yaw, local_agent, waypoint)
+        turn = math.radians(self.params.turn_angle)
+        options = []
+        for k in range(-int(math.pi / turn), int(math.pi / turn) + 1):
+            deviation = abs(math.remainder(error - k * turn, 2 * math.pi))
+            if _yaw_key(yaw + k * turn) not in blocked and deviation <= math.pi / 2:
+                options.append((deviation, abs(k), k))
+        if not options:
+            return action
+        k = min(options)[2]
+        return Action.MOVE_FORWARD.label if k == 0 else (Action.TURN_LEFT.label if k > 0 else Action.TURN_RIGHT.label)
 
     def _abandon(self, local_goal: tuple[int, int], offset: tuple[int, int]) -> None:
         maps = self.maps

@@ -15,6 +15,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
+import cv2
 import numpy as np
 
 from ..geometry import intrinsics
@@ -75,6 +76,7 @@ class ExplorationMaps:
         self.obstacles = np.zeros((n, n), bool)  # [R, C]
         self.explored = np.zeros((n, n), bool)  # [R, C]
         self.visited = np.zeros((n, n), bool)  # [R, C], cells the agent's centre passed
+        self._last_visited: tuple[int, int] | None = None
 
     def update(self, depth: np.ndarray, c2w: np.ndarray, hfov: float) -> None:
         """Add one depth image [H, W] (metres, planar) taken from ``c2w``."""
@@ -105,10 +107,14 @@ class ExplorationMaps:
         self.obstacles[rows[ok], cols[ok]] = True
 
     def mark_visited(self, position: np.ndarray) -> None:
+        """The agent's centre is at ``position``: its cell, and the straight segment from the last
+        visited cell (the agent moved along it), become visited and explored."""
         row, col = self.frame.world_to_cell(position[0], position[2])
         if self.frame.in_bounds(row, col):
-            self.visited[row, col] = True
-            self.explored[row, col] = True
+            last = self._last_visited or (int(row), int(col))
+            for grid in (self.visited, self.explored):  # 4-connected, as the planner moves
+                cv2.line(grid.view(np.uint8), (last[1], last[0]), (int(col), int(row)), 1, 1, cv2.LINE_4)
+            self._last_visited = (int(row), int(col))
 
     def mark_blocked_ahead(self, position: np.ndarray, yaw: float, near: float, far: float, half_width: float) -> None:
         """After a blocked forward step: the cells ``near``-``far`` metres ahead become obstacles."""
