@@ -1,6 +1,7 @@
 # Input functions and target lists. Everything that computes lives in steps/; where a stage's
 # artifacts live and which config keys its jobs read come from the stage graph (steps/stages.py).
 import json
+import shlex
 
 from steps import config as cfg
 from steps import stages
@@ -203,9 +204,36 @@ def get_tables_inputs(wildcards):
     return list(dict.fromkeys(inputs))
 
 
+WORLD_STATS = [f"{WORLD}/tables/world_stats.csv", f"{WORLD}/tables/world_stats.md"]
+
+
+def reference_episodes(reference):
+    """A ``world.stats.reference`` entry's episodes root; relative paths are from the repository root."""
+    return os.path.join(workflow.basedir, reference["episodes"])
+
+
+def world_stats_rows():
+    """``world_stats``'s ``--row`` specs: the configured real datasets, then each of our splits with its scene files."""
+    rows = [f"{r['label']}={reference_episodes(r)}:{r['split']}" for r in config["world"]["stats"]["reference"]]
+    rows += [f"our {split}={EPISODES}:{split}:{SCENES}" for split in config["world"]["splits"]]
+    return " ".join(f"--row {shlex.quote(row)}" for row in rows)
+
+
+def get_world_stats_inputs(wildcards):
+    reference = [f"{reference_episodes(r)}/{r['split']}/{r['split']}.json.gz" for r in config["world"]["stats"]["reference"]]
+    ours = [f"{EPISODES}/{split}/{split}.json.gz" for split in config["world"]["splits"]]
+    scenes = [
+        scene_file(split, scene, suffix)
+        for split in config["world"]["splits"]
+        for scene in scene_names(split)
+        for suffix in (".scene.json", ".glb")
+    ]
+    return reference + ours + scenes
+
+
 def world_targets(split):
     dataset_config = f"{SCENES}/{config['world']['scene_dataset']}.scene_dataset_config.json"
-    return [f"{EPISODES}/{split}/{split}.json.gz", dataset_config] + expand(
+    return [f"{EPISODES}/{split}/{split}.json.gz", dataset_config] + WORLD_STATS + expand(
         [f"{FIGURES}/{split}/{{scene}}.topdown.png", f"{FIGURES}/{split}/{{scene}}.goals.png"],
         scene=scene_names(split),
     )

@@ -78,3 +78,21 @@ rule world_dataset_config:
         "logs/world_dataset_config/dataset.log",
     shell:
         "python -m steps.world.habitat_files --out {output} 2> {log}"
+
+
+rule world_stats:
+    input:
+        get_world_stats_inputs,
+    output:
+        csv=WORLD_STATS[0],
+        markdown=WORLD_STATS[1],
+    params:
+        rows=world_stats_rows(),
+    conda:
+        "envs/gaussnav.yaml"
+    log:
+        "logs/world_stats/world.log",
+    benchmark:
+        "benchmarks/world_stats/world.tsv"
+    shell:
+        "python -m steps.world stats {params.rows} --csv {output.csv} --markdown {output.markdown} 2> {log}"

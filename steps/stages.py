@@ -40,6 +40,7 @@ STAGES: dict[str, Stage] = {s.name: s for s in (
     Stage("world_episodes", ("seed", "agent", "world.scene_dataset", "world.episodes"), ("world_scene",), shared=True),
     Stage("world_index", (), ("world_episodes",), shared=True),
     Stage("world_dataset_config", (), shared=True),
+    Stage("world_stats", (), ("world_index",), shared=True),
     Stage("explore", ("agent", "simulator", "explore"), ("world_episodes",), shared=True),
     Stage("explore_coverage", ("simulator.sensor",), ("explore",), shared=True),
     Stage("mapping", ("seed", "mapping"), ("explore",)),

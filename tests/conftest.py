@@ -15,7 +15,8 @@ from steps.world.files import ScenePaths
 
 REPO = Path(__file__).resolve().parents[1]
 TINY_CONFIG = REPO / "config" / "tiny.yaml"
-FIXTURE_DATASET = REPO.parent / "shared" / "fixtures" / "iin_hm3d_v3_val_mini"
+# The real IIN v3 val_mini episodes (MIT), vendored with their licence: data/reference/.../README.md.
+FIXTURE_DATASET = REPO / "data" / "reference" / "iin_hm3d_v3_val_mini"
 
 
 def snakemake(workdir: Path, *args: str, check: bool = True) -> subprocess.CompletedProcess:

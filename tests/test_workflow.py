@@ -26,6 +26,8 @@ def test_dry_run_plans_the_world(tmp_path):
     jobs = planned_jobs(out)
     for rule, count in (("world_scene", scenes), ("world_episodes", scenes), ("world_index", len(config["world"]["splits"]))):
         assert jobs.get(rule) == count, (rule, jobs, out[-2000:])
+    assert jobs.get("world_stats") == 1  # the world statistics beside the real val_mini are part of the default target
+    assert "data/reference/iin_hm3d_v3_val_mini/val_mini/val_mini.json.gz" in out
     assert (jobs["mapping"] == jobs["instances"] == jobs["explore"] == jobs["explore_coverage"]
             == config["world"]["splits"]["val"]["scenes"])
     for name in cfg.scene_names(config, "val"):
