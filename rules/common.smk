@@ -231,6 +231,15 @@ def get_world_stats_inputs(wildcards):
     return reference + ours + scenes
 
 
+def get_scene_quality_inputs(wildcards):
+    """Each scene's exploration reports (coverage with the built-in backend only) and default map quality."""
+    names = ["exploration_stats.json"] + (["exploration_coverage.json"] if BUILTIN else [])
+    scenes = scene_names(wildcards.split)
+    return [f"results/{wildcards.split}/{scene}/{name}" for scene in scenes for name in names] + [
+        stage_path("mapping", wildcards.split, scene, cfg.BASE_VARIANT, "map_quality.csv") for scene in scenes
+    ]
+
+
 def world_targets(split):
     dataset_config = f"{SCENES}/{config['world']['scene_dataset']}.scene_dataset_config.json"
     return [f"{EPISODES}/{split}/{split}.json.gz", dataset_config] + WORLD_STATS + expand(
@@ -262,11 +271,12 @@ def instances_targets(split, variant=cfg.BASE_VARIANT):
 
 def get_final_targets(wildcards):
     """The main job and what a researcher inspects beside it: the world of every split, the val
-    exploration, maps, instances and classifier report, and ``results/val/metrics.csv`` (the default
+    exploration, maps (with their per-scene quality table), instances and classifier report, and ``results/val/metrics.csv`` (the default
     variant). The variants' metrics and the tables are the ``tables`` target."""
     targets = [t for split in config["world"]["splits"] for t in world_targets(split)] if BUILTIN else []
     if EVAL_SPLIT in config["world"]["splits"]:
         targets += explore_targets(EVAL_SPLIT)
         targets += mapping_targets(EVAL_SPLIT) + instances_targets(EVAL_SPLIT)
-        targets += [f"results/{EVAL_SPLIT}/{cfg.BASE_VARIANT}/classifier_accuracy.csv", f"results/{EVAL_SPLIT}/metrics.csv"]
+        targets += [f"results/{EVAL_SPLIT}/{cfg.BASE_VARIANT}/classifier_accuracy.csv", f"results/{EVAL_SPLIT}/metrics.csv",
+                    f"results/{EVAL_SPLIT}/tables/scene_quality.csv"]
     return targets

@@ -82,3 +82,20 @@ rule report:
     shell:
         "python -m steps.evaluation.report --results {params.results} --split {wildcards.split} --out {output} "
         "--episodes-root {params.episodes_root} --scenes {params.scenes} --config-json {params.config_json:q} 2> {log}"
+
+
+rule scene_quality:
+    input:
+        get_scene_quality_inputs,
+    output:
+        csv="results/{split}/tables/scene_quality.csv",
+        markdown="results/{split}/tables/scene_quality.md",
+    params:
+        scenes=lambda wildcards: " ".join(scene_names(wildcards.split)),
+    conda:
+        "envs/gaussnav.yaml"
+    log:
+        "logs/scene_quality/{split}.log",
+    shell:
+        "python -m steps.evaluation.scene_quality --split {wildcards.split} --scenes {params.scenes} "
+        "--csv {output.csv} --markdown {output.markdown} 2> {log}"

@@ -58,6 +58,7 @@ STAGES: dict[str, Stage] = {s.name: s for s in (
     Stage("navmap", ("agent", "navmap"), ("mapping",)),
     Stage("navigate", ("agent", "simulator", "navigation"), ("ground_goals", "navmap")),
     Stage("metrics", (), ("navigate",)),
+    Stage("scene_quality", (), ("explore_coverage", "mapping")),
 )}
 
 
