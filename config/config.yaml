@@ -184,6 +184,7 @@ grounding:                  # the selected instance -> a 3D goal (steps/groundin
   eps: 0.1                  # m, DBSCAN radius cleaning the selected instance's member centres
   min_samples: 5
   trim_percent: 2.0         # % of the kept members cut from each end of every axis for the goal box
+  candidates: 3             # ranked instances grounded per episode (goal_candidates.csv): the verifying agent's fallbacks
 
 renders:                    # per-instance renders with novel view synthesis (docs/renders.md)
   views_per_instance: 3     # best training views per instance (the paper: 3)
@@ -299,6 +300,11 @@ navigation:                 # the GaussNav agent (docs/navigation.md)
     min_view_share: 0.5     # share of the box's footprint a preferred stop cell sees unobstructed
     box_pad: 2              # cells around the box whose obstacles do not hide it
     fallback_slack: 0.1     # m beyond the nearest reachable distance if no cell is within max_distance
+  verify:                   # beyond the paper: on arrival match the live frame with the goal image (matching's extractor + matcher)
+    enabled: false
+    min_inliers: 30         # RANSAC F inliers that accept a candidate; below, go on to the next-ranked one
+    max_candidates: 3       # candidates tried at most (grounding.candidates of them are grounded); the last is accepted
+    max_side: 320           # px, the live frame's longer side before feature extraction (the renders' scale)
 
 tables:                     # which variants fill which of the paper's tables (results/<split>/tables/)
   reference: default        # rows are compared (paired, same episodes) with this variant

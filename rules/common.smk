@@ -92,6 +92,8 @@ def get_navigate_inputs(wildcards):
     inputs = {
         "navmap": stage_path("navmap", w.split, w.scene, w.variant, "navmap.npz"),
         "goals": stage_path("ground_goals", w.split, w.scene, w.variant, "goals.csv"),
+        "goal_candidates": stage_path("ground_goals", w.split, w.scene, w.variant, "goal_candidates.csv"),
+        "goal_images": f"results/{w.split}/{w.scene}/goal_images.h5",
         "index": f"{EPISODES}/{w.split}/{w.split}.json.gz",
     }
     inputs.update(get_explore_inputs(w))

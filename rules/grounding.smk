@@ -1,6 +1,7 @@
 # Grounding: the instance the matcher selected -> a 3D goal (centre and box) per episode. The
 # observation store's true boxes and the instances' truth table fill evaluation columns only (and
-# give the goal itself in the gt_goal ablation, grounding.source: oracle_goal).
+# give the goal itself in the gt_goal ablation, grounding.source: oracle_goal). goal_candidates.csv
+# grounds the match ranking's first instances alike: the fallbacks of a verifying agent.
 
 
 rule ground_goals:
@@ -12,7 +13,8 @@ rule ground_goals:
         checkpoint=lambda wildcards: stage_path("mapping", wildcards.split, wildcards.scene, wildcards.variant, "gaussians.pt"),
         observations="results/{split}/{scene}/observations.h5",
     output:
-        "results/{split}/{scene}/{variant}/goals.csv",
+        goals="results/{split}/{scene}/{variant}/goals.csv",
+        candidates="results/{split}/{scene}/{variant}/goal_candidates.csv",
     params:
         config_json=variant_json("ground_goals"),
     conda:
@@ -22,4 +24,4 @@ rule ground_goals:
     shell:
         "python -m steps.grounding --episodes {input.content} --selections {input.selections} "
         "--instances {input.instances} --checkpoint {input.checkpoint} --observations {input.observations} "
-        "--truth {input.truth} --out {output} --config-json {params.config_json:q} 2> {log}"
+        "--truth {input.truth} --out {output.goals} --out-candidates {output.candidates} --config-json {params.config_json:q} 2> {log}"

@@ -45,5 +45,6 @@ rule navigate:
     shell:
         "python -m steps.navigation --episodes-root {params.episodes_root} --split {wildcards.split} --scene {wildcards.scene} "
         "--scene-dir {params.scene_dir} --agent gaussnav --navmap {input.navmap} --goals {input.goals} "
+        "--goal-candidates {input.goal_candidates} --goal-images {input.goal_images} "
         "--out-metrics {output.episodes} --out-trajectories {output.trajectories} --out-agent {output.agent} "
         "--no-progress --config-json {params.config_json:q} 2> {log}"

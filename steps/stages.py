@@ -56,7 +56,7 @@ STAGES: dict[str, Stage] = {s.name: s for s in (
     Stage("match_goals", ("seed", "matching"), ("render_features", "goal_features", "classify_goals", "instances")),
     Stage("ground_goals", ("grounding",), ("match_goals", "instances")),
     Stage("navmap", ("agent", "navmap"), ("mapping",)),
-    Stage("navigate", ("agent", "simulator", "navigation"), ("ground_goals", "navmap")),
+    Stage("navigate", ("seed", "agent", "simulator", "navigation", "matching"), ("ground_goals", "navmap", "goal_images")),
     Stage("metrics", (), ("navigate",)),
     Stage("scene_quality", (), ("explore_coverage", "mapping")),
 )}

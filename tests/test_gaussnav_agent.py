@@ -224,3 +224,56 @@ def test_tiny_val_episodes_with_oracle_instance_goals(tiny_world, tiny_map_rule,
     assert navigation_main(common + ["--goals", str(tmp_path / "short.csv"), "--out-metrics", str(tmp_path / "m2.csv"),
                                      "--out-trajectories", str(tmp_path / "t2.csv")]) == 2
     assert not (tmp_path / "m2.csv").exists()
+
+
+class ScriptedVerifier:
+    """Stands in for steps.agents.verify.GoalVerifier (whose real DISK + LightGlue scoring is tested in
+    tests/test_verify.py): returns the scripted inlier counts in turn and keeps the frames it saw."""
+
+    def __init__(self, scores, max_candidates=3, min_inliers=30):
+        from steps.agents.verify import VerifyParams
+
+        self.params = VerifyParams(True, min_inliers, max_candidates, 320)
+        self.scores = list(scores)
+        self.frames = []
+
+    def score(self, episode_id, rgb):
+        self.frames.append((episode_id, rgb))
+        return self.scores.pop(0)
+
+
+DECOY_MIN, DECOY_MAX = np.array([0.3, 0.0, 2.4]), np.array([0.6, 0.8, 2.7])  # a same-category box in the west
+
+
+def _verifying_agent(tmp_path, scores, max_candidates):
+    sim, navmap, episode = hand_made_world(tmp_path, pillar=False)
+    decoy = GroundedGoal("match", "3", "chair", (DECOY_MIN + DECOY_MAX) / 2, DECOY_MIN, DECOY_MAX)
+    true = GroundedGoal("match", "5", "chair", (BOX_MIN + BOX_MAX) / 2, BOX_MIN, BOX_MAX)
+    verifier = ScriptedVerifier(scores, max_candidates)
+    agent = GaussNavAgent(gaussnav_params(CONFIG), sim.params, navmap, _goals(decoy), {("Room", "0"): [decoy, true]},
+                          verifier, observe=lambda: np.zeros((4, 4, 3), np.uint8))
+    return sim, agent, episode, verifier
+
+
+def test_verification_falls_back_to_the_next_ranked_candidate(tmp_path):
+    # Rank 0 (the matcher's pick) is a decoy; verification rejects it and the agent goes on to rank 1,
+    # the last candidate, which it accepts unverified.
+    sim, agent, episode, verifier = _verifying_agent(tmp_path, [5], max_candidates=3)
+    result = run_episode(sim, agent, episode)
+    record = agent.records[-1]
+    assert result.metrics.success == 1.0 and record["stop_reason"] == "last_candidate"
+    assert record["verify_scores"] == "5" and record["final_rank"] == 1 and record["final_instance"] == "5"
+    assert len(verifier.frames) == 1 and verifier.frames[0][0] == "0"
+    # A verified rank 0 stops at the decoy (a failure here, by design of the script) ...
+    sim, agent, episode, verifier = _verifying_agent(tmp_path, [80], max_candidates=3)
+    result = run_episode(sim, agent, episode)
+    assert result.metrics.success == 0.0 and agent.records[-1]["stop_reason"] == "verified"
+    assert agent.records[-1]["final_rank"] == 0
+    # ... and with max_candidates 1 nothing is verified: the paper's agent.
+    sim, agent, episode, verifier = _verifying_agent(tmp_path, [], max_candidates=1)
+    result = run_episode(sim, agent, episode)
+    assert agent.records[-1]["stop_reason"] == "arrived" and verifier.frames == [] and result.metrics.success == 0.0
+    with pytest.raises(ValueError, match="rank 0 is instance 5"):
+        bad = GaussNavAgent(gaussnav_params(CONFIG), sim.params, agent.navmap, _goals(agent.goals[("Room", "0")]),
+                            {("Room", "0"): [agent.candidates[("Room", "0")][1]]}, verifier, observe=lambda: None)
+        run_episode(sim, bad, episode)

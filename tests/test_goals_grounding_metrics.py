@@ -13,12 +13,15 @@ from steps.evaluation.metrics import (bootstrap_interval, main as metrics_main, 
                                       summarise_metrics)
 from steps.goals import GoalImages, GoalImagesFileError, distinct_goals, read_goal_images, render_goal_images, write_goal_images
 from steps.goals.__main__ import main as goals_main
+from steps.agents.gaussnav import read_candidates_table
 from steps.grounding import (GroundingParams, ground_episodes, ground_members, largest_cluster, oracle_goal, read_goals,
                              write_goals)
+from steps.grounding.run import ground_candidates
+from steps.grounding.table import write_candidates
 from steps.sim.factory import open_simulator
 from steps.sim.params import simulator_params
 
-PARAMS = GroundingParams(source="match", eps=0.1, min_samples=5, trim_percent=2.0)
+PARAMS = GroundingParams(source="match", eps=0.1, min_samples=5, trim_percent=2.0, candidates=2)
 
 
 # -- goal images ----------------------------------------------------------------------------------------------------
@@ -90,7 +93,8 @@ def test_ground_episodes_rows_and_evaluation_columns(tmp_path):
     episodes = [_Episode("0", "7"), _Episode("1", "9"), _Episode("2", "7")]
     selections = pd.DataFrame({"episode_id": ["0", "1", "2"], "predicted_category": ["chair", "bed", "chair"],
                                "candidates": [2, 0, 2], "selected_instance": [1, -1, 0], "best_matches": [80, 0, 40],
-                               "second_matches": [20, 0, 30], "seconds": [0.5, 0.0, 0.4]})
+                               "second_matches": [20, 0, 30], "seconds": [0.5, 0.0, 0.4],
+                               "ranking": ["1;0", "", "0;1"]})
     members = {0: np.array([[0.0, 0.4, 0.0]] * 10), 1: np.array([[2.0, 0.4, 1.0]] * 10)}
     boxes = {7: (np.array([2.0, 0.4, 1.1]), np.array([0.5, 0.8, 0.5])), 9: (np.zeros(3), np.ones(3))}
     truth = {0: 3, 1: 7}
@@ -102,12 +106,24 @@ def test_ground_episodes_rows_and_evaluation_columns(tmp_path):
     write_goals(tmp_path / "goals.csv", rows)
     table = read_goals(tmp_path / "goals.csv")
     assert "correct" not in table.columns and list(table["episode_id"]) == ["0", "1", "2"]
-    oracle = ground_episodes(episodes, selections, members, {}, GroundingParams("oracle_goal", 0.1, 5, 2.0), boxes, truth)
+    oracle = ground_episodes(episodes, selections, members, {}, GroundingParams("oracle_goal", 0.1, 5, 2.0, 2), boxes, truth)
     assert [r["goal_source"] for r in oracle] == ["oracle_goal"] * 3
     np.testing.assert_allclose([oracle[1][f"box_max_{a}"] for a in "xyz"], [0.5, 0.5, 0.5])
     assert oracle_goal(np.zeros(3), np.full(3, 2.0)).box_min.tolist() == [-1.0, -1.0, -1.0]
     with pytest.raises(ValueError, match="episode 3"):
         ground_episodes([_Episode("3", "7")], selections, members, {}, PARAMS)
+    # The verifying agent's fallbacks: the ranking's first grounding.candidates instances, grounded alike.
+    candidates = ground_candidates(episodes, selections, members, {0: "chair", 1: "chair"}, PARAMS)
+    assert [(r["episode_id"], r["rank"], r["instance"]) for r in candidates] == [("0", 0, 1), ("0", 1, 0), ("2", 0, 0), ("2", 1, 1)]
+    assert candidates[0]["center_x"] == rows[0]["center_x"] and candidates[2]["center_x"] == rows[2]["center_x"]
+    write_candidates(tmp_path / "goal_candidates.csv", candidates)
+    ranked = read_candidates_table(tmp_path / "goal_candidates.csv")
+    assert [g.instance for g in ranked[("SceneA", "0")]] == ["1", "0"] and ("SceneA", "1") not in ranked
+    oracle_rows = ground_candidates(episodes, selections, members, {}, GroundingParams("oracle_goal", 0.1, 5, 2.0, 2), boxes)
+    assert [(r["rank"], r["goal_source"]) for r in oracle_rows] == [(0, "oracle_goal")] * 3
+    bad = selections.assign(ranking=["0;1", "", "0;1"])  # episode 0 selected 1, but its ranking starts with 0
+    with pytest.raises(ValueError, match="does not start with the selected instance 1"):
+        ground_candidates(episodes, bad, members, {}, PARAMS)
 
 
 # -- metrics --------------------------------------------------------------------------------------------------------

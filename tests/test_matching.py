@@ -327,6 +327,7 @@ def test_match_cli_end_to_end(tmp_path, store, frame_pairs, capsys):
     assert rows.loc["0", "selected_instance"] == 0 and rows.loc["0", "status"] == "ok"
     assert rows.loc["0", "candidate_instances"] == "0;1" and rows.loc["0", "candidates"] == 2
     assert rows.loc["0", "best_matches"] > 3 * max(rows.loc["0", "second_matches"], 1)
+    assert rows.loc["0", "ranking"] == "0;1"  # i_max first, then the other candidate (a verifying agent's fallback)
     assert rows.loc["2", "selected_instance"] == 0  # the same goal image
     assert rows.loc["1", "status"] == "no_goal_keypoints" and rows.loc["1", "selected_instance"] == -1
     assert rows.loc["1", "goal_keypoints"] == 0 and rows.loc["1", "best_matches"] == -1

@@ -302,6 +302,7 @@ properties:
       eps: {type: number, exclusiveMinimum: 0, default: 0.1, description: "metres, DBSCAN radius cleaning the selected instance's member centres"}
       min_samples: {type: integer, minimum: 1, default: 5, description: DBSCAN core-point count}
       trim_percent: {type: number, minimum: 0, maximum: 25, default: 2.0, description: percent of the kept members cut from each end of every axis for the goal box}
+      candidates: {type: integer, minimum: 1, maximum: 20, default: 3, description: "the match ranking's first instances grounded per episode into goal_candidates.csv (rank 0 = goals.csv's goal): the fallbacks of a verifying agent (navigation.verify)"}
   renders:
     type: object
     additionalProperties: false
@@ -525,6 +526,16 @@ properties:
           min_view_share: {type: number, minimum: 0, maximum: 1, default: 0.5, description: share of the box's footprint samples a preferred stop cell sees unobstructed}
           box_pad: {type: integer, minimum: 0, maximum: 20, default: 2, description: "cells around the box whose obstacles do not block its view"}
           fallback_slack: {type: number, minimum: 0, maximum: 2, default: 0.1, description: "metres beyond the nearest reachable distance when no cell is within max_distance"}
+      verify:
+        type: object
+        additionalProperties: false
+        default: {}
+        description: "beyond the paper (steps/agents/verify.py): at a stop spot, facing the candidate, match the live RGB frame with the goal image (the matching stage's extractor and matcher, RANSAC F inliers of matching.geometry); below min_inliers go on to the next instance of goal_candidates.csv"
+        properties:
+          enabled: {type: boolean, default: false}
+          min_inliers: {type: integer, minimum: 0, default: 30, description: RANSAC inliers that accept a candidate}
+          max_candidates: {type: integer, minimum: 1, maximum: 20, default: 3, description: "candidates tried at most (no more than grounding.candidates exist); the last is accepted unverified"}
+          max_side: {type: integer, minimum: 0, maximum: 4096, default: 320, description: "pixels, the live frame's longer side before feature extraction (0 = as rendered)"}
   tables:
     type: object
     additionalProperties: false

@@ -5,7 +5,9 @@ config of the navigation job, ``context`` what the agent may use in that scene (
 the paths of the scene's artifacts from earlier stages: the Gaussian map, instances, match tables,
 keyed by name). The oracle uses only the simulator; the GaussNav agent (:mod:`.gaussnav`) reads the
 artifacts ``navmap`` (the scene's ``navmap.npz``) and ``goals`` (the grounding stage's goals table)
-and the config's ``navigation:`` section.
+and the config's ``navigation:`` section; with ``navigation.verify.enabled`` also ``goal_candidates``
+(the grounding stage's ranked candidates), ``goal_images`` (the scene's goal images) and the
+``matching:`` section (the verifier's extractor and matcher).
 """
 
 from __future__ import annotations
@@ -19,6 +21,7 @@ from .oracle import OracleAgent, OracleParams
 
 AGENTS = ("oracle", "gaussnav")
 ARTIFACTS = {"oracle": (), "gaussnav": ("navmap", "goals")}  # per-scene artifacts each agent needs
+VERIFY_ARTIFACTS = ("goal_candidates", "goal_images")  # and those a verifying GaussNav agent needs too
 
 
 @dataclass
@@ -36,8 +39,24 @@ def make_agent(name: str, config: dict, context: AgentContext) -> Agent:
         missing = [k for k in ARTIFACTS[name] if k not in context.artifacts]
         if missing:
             raise ValueError(f"the gaussnav agent needs the artifacts {missing} (--navmap, --goals)")
-        return load_gaussnav_agent(gaussnav_params(config), context.sim.params, context.artifacts["navmap"],
-                                   context.artifacts["goals"])
+        params = gaussnav_params(config)
+        verifier, observe = None, None
+        if params.verify.enabled:
+            from ..matching.params import matching_params
+            from .verify import GoalVerifier
+
+            absent = [k for k in VERIFY_ARTIFACTS if k not in context.artifacts]
+            if absent:
+                raise ValueError(f"navigation.verify needs the artifacts {absent} (--goal-candidates, --goal-images)")
+            verifier = GoalVerifier(params.verify, matching_params(config), context.artifacts["goal_images"],
+                                    int(config.get("seed", 0)))
+            sim = context.sim
+
+            def observe():
+                return sim.observe(render=True).rgb
+
+        return load_gaussnav_agent(params, context.sim.params, context.artifacts["navmap"], context.artifacts["goals"],
+                                   context.artifacts.get("goal_candidates"), verifier, observe)
     raise ValueError(f"unknown agent {name!r}; agents are {AGENTS}")
 
 
@@ -50,5 +69,5 @@ def gaussnav_params(config: dict) -> GaussNavParams:
     return build(GaussNavParams, config["navigation"], "navigation")
 
 
-__all__ = ["AGENTS", "ARTIFACTS", "AgentContext", "GaussNavAgent", "GaussNavParams", "OracleAgent", "OracleParams",
+__all__ = ["AGENTS", "ARTIFACTS", "VERIFY_ARTIFACTS", "AgentContext", "GaussNavAgent", "GaussNavParams", "OracleAgent", "OracleParams",
            "gaussnav_params", "make_agent"]

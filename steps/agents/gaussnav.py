@@ -18,15 +18,20 @@ goal object's box, or no goal. It never reads the episode's view points (the ora
 - If no cell within ``goal.max_distance`` of the box is reachable on the map (or the agent is cut
   off), the plan is relaxed: level 1 lets the path cross unknown cells, level 2 also drops the
   margin; at the last level the region may be the nearest reachable cells to the box.
-- In the region: turn to face the box centre (within half a turn) and STOP.
+- In the region: turn to face the box centre (within half a turn) and STOP; with
+  ``navigation.verify.enabled`` first match the live frame against the goal image
+  (:mod:`.verify`) and, below ``min_inliers``, go on to the next instance of the match ranking
+  (``goal_candidates.csv``), at most ``max_candidates`` in all.
 
-Needs no images (``uses_observations = False``): poses come with every observation.
+Needs no images (``uses_observations = False``): poses come with every observation; the verifier
+asks for the live frame (``observe``) only at a stop spot.
 """
 
 from __future__ import annotations
 
 import logging
 import math
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -41,6 +46,7 @@ from ..planning.fmm import dilate, distance_field
 from ..planning.goal import GoalRegion, GoalRegionParams, goal_region
 from ..planning.motion import FORWARD, LEFT, RIGHT, MotionModel, greedy_action, mark_blocked_ahead, search_actions
 from ..sim.interface import Action, Observation, SemanticObject, SimulatorParams
+from .verify import GoalVerifier, VerifyParams
 
 log = logging.getLogger("steps.agents.gaussnav")
 
@@ -48,7 +54,8 @@ GOAL_COLUMNS = ("scene", "episode_id", "goal_source", "instance", "category", "c
                 "box_min_x", "box_min_y", "box_min_z", "box_max_x", "box_max_y", "box_max_z")
 GOAL_SOURCES = ("match", "oracle_instance", "oracle_goal", "none")
 RECORD_COLUMNS = ("scene", "episode_id", "goal_source", "stop_reason", "region_tier", "plan_level", "replans",
-                  "searches", "collisions", "spot_x", "spot_z", "spot_box_distance", "spot_view_share")
+                  "searches", "collisions", "spot_x", "spot_z", "spot_box_distance", "spot_view_share",
+                  "verify_scores", "final_rank", "final_instance")
 MAX_LEVEL = 2
 GOOD_TIERS = ("view", "partial_view", "no_view")  # a stop region within goal.max_distance of the box
 
@@ -66,6 +73,7 @@ class GaussNavParams:
     max_collisions: int  # blocked steps after which the agent gives up (STOP)
     face_goal: bool  # turn to face the goal object before STOP
     goal: GoalRegionParams
+    verify: VerifyParams  # verification on arrival and the fallbacks (off: the paper's agent)
 
 
 @dataclass(frozen=True)
@@ -113,6 +121,30 @@ def read_goals_table(path: Path | str) -> dict[tuple[str, str], GroundedGoal | N
     return out
 
 
+def read_candidates_table(path: Path | str) -> dict[tuple[str, str], list[GroundedGoal]]:
+    """``(scene, episode_id) -> goals by rank`` from a ``goal_candidates.csv`` (the grounding stage's
+    ranked instances; rank 0 is the goals table's goal)."""
+    path = Path(path)
+    if not path.is_file():
+        raise FileNotFoundError(f"{path}: goal candidates table does not exist")
+    table = pd.read_csv(path, dtype={"scene": str, "episode_id": str, "instance": str, "category": str,
+                                     "goal_source": str}, keep_default_na=False, na_values=[""])
+    missing = [c for c in ("rank", *GOAL_COLUMNS) if c not in table.columns]
+    if missing:
+        raise ValueError(f"{path}: columns {missing} are missing")
+    out: dict[tuple[str, str], list[GroundedGoal]] = {}
+    for i, row in enumerate(table.sort_values(["scene", "episode_id", "rank"], kind="stable").to_dict("records")):
+        key = (str(row["scene"]), str(row["episode_id"]))
+        ranked = out.setdefault(key, [])
+        if int(row["rank"]) != len(ranked):
+            raise ValueError(f"{path}: scene {key[0]} episode {key[1]} has ranks that are not 0, 1, 2, ...")
+        goal = _goal_from_row(row, f"{path} ({key[0]}, {key[1]}, rank {row['rank']})")
+        if goal is None:
+            raise ValueError(f"{path}: scene {key[0]} episode {key[1]} rank {row['rank']} has no goal")
+        ranked.append(goal)
+    return out
+
+
 def oracle_goal_rows(episodes: list[Episode], objects: dict[int, SemanticObject]) -> list[dict]:
     """Evaluation only: an "oracle_instance" goals table from the true boxes of each episode's goal
     object (``Simulator.semantic_objects()``), for measuring navigation apart from matching."""
@@ -152,8 +184,18 @@ class GaussNavAgent:
     uses_observations = False
 
     def __init__(self, params: GaussNavParams, sim_params: SimulatorParams, navmap: NavMap,
-                 goals: dict[tuple[str, str], GroundedGoal | None]):
+                 goals: dict[tuple[str, str], GroundedGoal | None],
+                 candidates: dict[tuple[str, str], list[GroundedGoal]] | None = None,
+                 verifier: GoalVerifier | None = None, observe: Callable[[], np.ndarray] | None = None):
+        if verifier is not None and (candidates is None or observe is None):
+            raise ValueError("a verifying GaussNav agent needs the goal candidates and a live RGB frame (observe)")
         self.params = params
+        self.verifier = verifier
+        self.candidates = candidates or {}
+        self.observe = observe
+        self._ranked: list[GroundedGoal] = []
+        self._rank = 0
+        self._scores: list[int] = []
         self.sim_params = sim_params
         self.navmap = navmap
         self.goals = goals
@@ -174,10 +216,16 @@ class GaussNavAgent:
         self._record = {c: "" for c in RECORD_COLUMNS}
         self._record.update(scene=key[0], episode_id=key[1], goal_source=goal.source if goal else "none",
                             plan_level=0, replans=0, searches=0, collisions=0, spot_x=math.nan, spot_z=math.nan,
-                            spot_box_distance=math.nan, spot_view_share=math.nan)
+                            spot_box_distance=math.nan, spot_view_share=math.nan, verify_scores="", final_rank=0,
+                            final_instance=goal.instance if goal else "")
         self.records.append(self._record)
         self._last = None
         self._episode = None
+        self._rank, self._scores = 0, []
+        self._ranked = self.candidates.get(key, []) if self.verifier is not None and goal is not None else []
+        if self._ranked and self._ranked[0].instance != goal.instance:
+            raise ValueError(f"scene {key[0]} episode {key[1]}: the candidates' rank 0 is instance "
+                             f"{self._ranked[0].instance}, the goals table's goal {goal.instance}")
         if goal is not None:
             self._episode = _Episode(goal, self.navmap.obstacle.copy())
             self._replan(observation.state.position)
@@ -266,6 +314,31 @@ class GaussNavAgent:
             return RIGHT
         return None
 
+    def _verify_or_switch(self, position: np.ndarray) -> str | None:
+        """At a candidate's stop spot, facing it: verify when a fallback remains; on failure switch
+        the episode to the next-ranked candidate (keeping the obstacles marked so far) and return
+        None, else the stop reason: "arrived" (nothing to verify), "verified", or "last_candidate"
+        (the fallbacks are spent: the last one is accepted unverified)."""
+        limit = min(len(self._ranked), self.verifier.params.max_candidates) if self.verifier is not None else 0
+        if self._rank + 1 >= limit:
+            return "last_candidate" if self._scores else "arrived"
+        score = self.verifier.score(self._record["episode_id"], self.observe())
+        self._scores.append(score)
+        self._record["verify_scores"] = ";".join(str(v) for v in self._scores)
+        if score >= self.verifier.params.min_inliers:
+            return "verified"
+        self._rank += 1
+        goal = self._ranked[self._rank]
+        self._record.update(final_rank=self._rank, final_instance=goal.instance)
+        self._episode = _Episode(goal, self._episode.obstacle)
+        self._replan(position)
+        return None
+
+    def _decide_after_switch(self, obs: Observation) -> str:
+        """The first action towards the new candidate (it may be at hand: then verify it at once)."""
+        self._last = None  # the switch is no step: no collision to read from this observation
+        return self._decide(obs)
+
     def _stop(self, reason: str) -> str:
         self._record["stop_reason"] = reason
         return Action.STOP.label
@@ -292,7 +365,12 @@ class GaussNavAgent:
             if self._arrived(x, z):
                 ep.plan = []
                 turn = self._facing_action(position, yaw) if p.face_goal else None
-                return turn if turn is not None else self._stop("arrived")
+                if turn is not None:
+                    return turn
+                stop_reason = self._verify_or_switch(position)
+                if stop_reason is not None:
+                    return self._stop(stop_reason)
+                return self._decide_after_switch(obs)
             action = greedy_action(ep.distance, ep.clear, self.frame, x, z, yaw, self.model, p.min_progress)
             if action is not None:
                 return action
@@ -310,7 +388,10 @@ class GaussNavAgent:
 
 
 def load_gaussnav_agent(params: GaussNavParams, sim_params: SimulatorParams, navmap_path: Path,
-                        goals_path: Path) -> GaussNavAgent:
+                        goals_path: Path, candidates_path: Path | None = None, verifier: GoalVerifier | None = None,
+                        observe: Callable[[], np.ndarray] | None = None) -> GaussNavAgent:
     from ..navmap.store import load_navmap
 
-    return GaussNavAgent(params, sim_params, load_navmap(navmap_path), read_goals_table(goals_path))
+    candidates = read_candidates_table(candidates_path) if verifier is not None else None
+    return GaussNavAgent(params, sim_params, load_navmap(navmap_path), read_goals_table(goals_path), candidates,
+                         verifier, observe)

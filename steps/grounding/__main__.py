@@ -5,6 +5,7 @@
         --instances results/val/<SceneID>/<variant>/instances.h5 \\
         --checkpoint results/val/<SceneID>/<variant>/gaussians.pt \\
         --out results/val/<SceneID>/<variant>/goals.csv \\
+        [--out-candidates results/val/<SceneID>/<variant>/goal_candidates.csv] \\
         [--observations results/val/<SceneID>/observations.h5 --truth .../instances_truth.csv] \\
         [--config-json JSON | --configfile YAML...] [--log FILE]
 
@@ -28,8 +29,8 @@ from ..instances.store import InstancesFileError, read_instances
 from ..mapping.checkpoint import CheckpointError, load_checkpoint
 from ..params import ParamsError, build
 from .params import GroundingParams
-from .run import ground_episodes, read_selections, read_truth
-from .table import write_goals
+from .run import ground_candidates, ground_episodes, read_selections, read_truth
+from .table import write_candidates, write_goals
 
 
 def grounding_params(config: dict) -> GroundingParams:
@@ -46,6 +47,7 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--instances", type=Path, required=True, help="instances.h5 of the map")
     parser.add_argument("--checkpoint", type=Path, required=True, help="the map's gaussians.pt (member centres)")
     parser.add_argument("--out", type=Path, required=True, help="goals.csv to write")
+    parser.add_argument("--out-candidates", type=Path, help="goal_candidates.csv to write (grounding.candidates per episode)")
     parser.add_argument("--observations", type=Path, help="evaluation / oracle_goal: the store's true object boxes")
     parser.add_argument("--truth", type=Path, help="evaluation: instances_truth.csv")
     add_config_arguments(parser)
@@ -67,7 +69,12 @@ def main(argv: list[str] | None = None) -> int:
                 true_boxes = reader.true_object_boxes()
         truth = read_truth(args.truth) if args.truth is not None else None
         rows = ground_episodes(episodes, selections, members, categories, params, true_boxes, truth)
+        candidates = None
+        if args.out_candidates is not None:
+            candidates = ground_candidates(episodes, selections, members, categories, params, true_boxes)
         write_goals(args.out, rows)
+        if candidates is not None:
+            write_candidates(args.out_candidates, candidates)
     except (cfg.ConfigError, ParamsError, DatasetFormatError, ObservationFileError, InstancesFileError,
             CheckpointError, ValueError, FileNotFoundError) as error:
         log.error("%s", error)

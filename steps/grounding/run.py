@@ -17,7 +17,7 @@ from .table import AXES
 log = logging.getLogger("steps.grounding")
 
 SELECTION_COLUMNS = ("episode_id", "predicted_category", "candidates", "selected_instance", "best_matches",
-                     "second_matches", "seconds")
+                     "second_matches", "seconds", "ranking")
 
 
 def read_selections(path: Path | str) -> pd.DataFrame:
@@ -25,7 +25,8 @@ def read_selections(path: Path | str) -> pd.DataFrame:
     path = Path(path)
     if not path.is_file():
         raise FileNotFoundError(f"{path}: selections table does not exist")
-    frame = pd.read_csv(path, dtype={"episode_id": str, "predicted_category": str})
+    frame = pd.read_csv(path, dtype={"episode_id": str, "predicted_category": str, "ranking": str},
+                        keep_default_na=False, na_values={"best_matches": [""], "second_matches": [""]})
     missing = [c for c in SELECTION_COLUMNS if c not in frame.columns]
     if missing:
         raise ValueError(f"{path}: columns {missing} are missing")
@@ -101,4 +102,53 @@ def ground_episodes(
     log.info("%d episodes grounded (%s), %d without a goal; %d correct instances; median goal error %.2f m",
              len(done), params.source, len(rows) - len(done), sum(r["correct"] for r in rows),
              float(np.nanmedian([r["goal_error_m"] for r in rows])) if rows and true_boxes else float("nan"))
+    return rows
+
+
+def parse_ranking(text: str, selected: int, where: str) -> list[int]:
+    """A selections row's ``ranking`` (``;``-separated instance ids, i_max first)."""
+    try:
+        ranking = [int(t) for t in str(text).split(";") if t.strip()]
+    except ValueError as error:
+        raise ValueError(f"{where}: ranking {text!r} is not ';'-separated instance ids") from error
+    if selected >= 0 and ranking[:1] != [selected]:
+        raise ValueError(f"{where}: ranking {text!r} does not start with the selected instance {selected}")
+    return ranking
+
+
+def ground_candidates(
+    episodes: Sequence[Episode],
+    selections: pd.DataFrame,
+    members: Mapping[int, np.ndarray],  # instance id -> member centres [M, 3]
+    categories: Mapping[int, str],
+    params: GroundingParams,
+    true_boxes: Mapping[int, tuple[np.ndarray, np.ndarray]] | None = None,  # oracle_goal only
+) -> list[dict]:
+    """``goal_candidates.csv`` rows: per episode the first ``params.candidates`` instances of the match
+    ranking, grounded as the goal is (rank 0 is goals.csv's goal); one oracle row with
+    ``oracle_goal``; none for an episode without a goal."""
+    by_episode = {str(r.episode_id): r for r in selections.itertuples(index=False)}
+    cache: dict[int, GroundedGoal] = {}
+    rows = []
+    for episode in episodes:
+        key = str(episode.episode_id)
+        if key not in by_episode:
+            raise ValueError(f"episode {key} of {episode.scene_name} has no row in the selections table")
+        sel = by_episode[key]
+        base = {"scene": episode.scene_name, "episode_id": key}
+        if params.source == "oracle_goal":
+            true_box = (true_boxes or {}).get(int(episode.goal_object_id))
+            if true_box is None:
+                raise ValueError(f"oracle_goal: object {episode.goal_object_id} of episode {key} has no true box")
+            rows.append({**base, "rank": 0, "goal_source": "oracle_goal", "instance": -1,
+                         "category": sel.predicted_category, **_goal_columns(oracle_goal(*true_box))})
+            continue
+        ranking = parse_ranking(sel.ranking, int(sel.selected_instance), f"selections row of episode {key}")
+        for rank, instance in enumerate(ranking[: params.candidates]):
+            if instance not in members:
+                raise ValueError(f"episode {key}: ranked instance {instance} is not in the instances file")
+            if instance not in cache:
+                cache[instance] = ground_members(members[instance], params)
+            rows.append({**base, "rank": rank, "goal_source": "match", "instance": instance,
+                         "category": categories.get(instance, ""), **_goal_columns(cache[instance])})
     return rows

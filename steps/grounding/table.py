@@ -12,6 +12,9 @@ Columns (docs/grounding.md):
   ``true_instances`` (instances whose dominant true object it is, ``;``-separated), ``correct``
   (1 when the selected instance's dominant object is the goal object), ``goal_error_m`` (metres from
   the grounded centre to the true box centre).
+
+``goal_candidates.csv`` (:func:`write_candidates`): per episode the first ``grounding.candidates``
+instances of the match ranking, grounded alike (``rank`` 0 = the goal above), for a verifying agent.
 """
 
 from __future__ import annotations
@@ -29,6 +32,18 @@ GOAL_COLUMNS = ("scene", "episode_id", "goal_source", "instance", "category",
                 "members_kept", "predicted_category", "candidates", "best_matches", "second_matches", "match_seconds")
 EVALUATION_COLUMNS = ("true_object_id", "true_category", "true_instances", "correct", "goal_error_m")
 COLUMNS = GOAL_COLUMNS + EVALUATION_COLUMNS
+
+
+CANDIDATE_COLUMNS = ("scene", "episode_id", "rank", "goal_source", "instance", "category",
+                     *(f"center_{a}" for a in AXES), *(f"box_min_{a}" for a in AXES), *(f"box_max_{a}" for a in AXES),
+                     "members_kept")
+
+
+def write_candidates(path: Path | str, rows: list[dict]) -> None:
+    """``goal_candidates.csv`` (:data:`CANDIDATE_COLUMNS`): per episode its ranked, grounded instances."""
+    frame = pd.DataFrame(rows, columns=list(CANDIDATE_COLUMNS))
+    with atomic_path(path) as tmp:
+        frame.to_csv(tmp, index=False, float_format="%.6g")
 
 
 class GoalsTableError(ValueError):

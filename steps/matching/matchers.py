@@ -28,6 +28,7 @@ from .selection import (
     NO_INSTANCE,
     RenderRow,
     Selection,
+    rank_instances,
     rescore_choice,
     select_instance,
 )
@@ -57,6 +58,13 @@ class EpisodeMatch:
     rows: list[RenderRow]  # one per candidate render (empty for random / oracle)
     status: str
     goal_keypoints: int  # -1 where no features are used
+    ranking: tuple[int, ...] = ()  # candidate instances best first (feature matchers); see ranked()
+
+    def ranked(self) -> list[int]:
+        """Instances best first, i_max first (a verifying agent's fallbacks); [] when none was selected."""
+        if self.selection.instance == NO_INSTANCE:
+            return []
+        return list(self.ranking) or [self.selection.instance]
 
 
 class Matcher(Protocol):
@@ -125,7 +133,7 @@ class FeatureMatcher:
         if selection.instance != NO_INSTANCE and selection.best < p.min_score:
             return EpisodeMatch(Selection(NO_INSTANCE, selection.best, selection.second), rows, BELOW_MIN_SCORE,
                                 len(goal))
-        return EpisodeMatch(selection, rows, OK, len(goal))
+        return EpisodeMatch(selection, rows, OK, len(goal), tuple(rank_instances(rows, p.score, selection.instance)))
 
 
 class RandomMatcher:

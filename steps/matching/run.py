@@ -51,7 +51,7 @@ MATCH_COLUMNS = ("scene", "episode_id", "goal_index", "instance", "render", "fir
                  "rescored")
 SELECTION_COLUMNS = ("scene", "episode_id", "goal_index", "goal_image_id", "predicted_category", "category",
                      "candidates", "candidate_instances", "candidate_renders", "rescored", "goal_keypoints",
-                     "selected_instance", "best_matches", "second_matches", "seconds", "status")
+                     "selected_instance", "best_matches", "second_matches", "seconds", "status", "ranking")
 
 
 # ----------------------------------------------------------------------------- features
@@ -187,7 +187,7 @@ def selection_table(scene: str, results: list[EpisodeResult]) -> pd.DataFrame:
         rows.append((scene, e.episode_id, e.goal_index, r.goal_image_id, r.predicted_category, e.category,
                      len(e.candidates), ";".join(str(i) for i in e.candidates), len(m.rows),
                      sum(row.rescored for row in m.rows), m.goal_keypoints, m.selection.instance, m.selection.best,
-                     m.selection.second, round(r.seconds, 6), m.status))
+                     m.selection.second, round(r.seconds, 6), m.status, ";".join(str(i) for i in m.ranked())))
     return pd.DataFrame(rows, columns=list(SELECTION_COLUMNS))
 
 

@@ -93,3 +93,18 @@ def select_instance(rows: list[RenderRow], score: str) -> Selection:
     winner = min(best, key=lambda i: (-best[i][0], -best[i][1], i))
     others = [v[0] for i, v in best.items() if i != winner]
     return Selection(winner, best[winner][0], max(others) if others else -1)
+
+
+def rank_instances(rows: list[RenderRow], score: str, selected: int) -> list[int]:
+    """Candidate instances best first, for a verifying agent's fallbacks: ``selected`` (i_max) first,
+    then the other re-scored instances by Omega, then the rest by their best first-pass score (ties:
+    the lower id). Empty when nothing was selected."""
+    if selected == NO_INSTANCE:
+        return []
+    best: dict[int, tuple[int, int]] = {}  # instance -> (max Omega of re-scored renders or -1, max first pass)
+    for row in rows:
+        omega = row.omega(score) if row.rescored else -1
+        current = best.get(row.instance, (-1, -1))
+        best[row.instance] = (max(current[0], omega), max(current[1], row.first_pass))
+    others = sorted((i for i in best if i != selected), key=lambda i: (-best[i][0], -best[i][1], i))
+    return [selected, *others]

@@ -5,6 +5,7 @@
                         --out-metrics M.csv --out-trajectories T.csv
                         [--scene SceneID ...] [--agent oracle|gaussnav] [--limit N] [--log LOG] [config args]
                         [--navmap NPZ_OR_TEMPLATE --goals CSV [--out-agent CSV]] [--no-progress]
+                        [--goal-candidates CSV --goal-images H5]   (gaussnav with navigation.verify)
 
 The ``gaussnav`` agent needs ``--navmap`` (the scene's ``navmap.npz``; with several scenes a
 template holding ``{scene}``, e.g. ``results/val/{scene}/default/navmap.npz``) and ``--goals`` (the
@@ -26,7 +27,7 @@ from pathlib import Path
 import pandas as pd
 
 from .. import config as cfg
-from ..agents import AGENTS, ARTIFACTS, AgentContext, make_agent
+from ..agents import AGENTS, ARTIFACTS, VERIFY_ARTIFACTS, AgentContext, make_agent
 from ..agents.gaussnav import RECORD_COLUMNS, read_goals_table
 from ..cli import add_config_arguments, resolve_config, setup_logging
 from ..datasets.iin import DatasetFormatError, read_split
@@ -62,6 +63,8 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--limit", type=int, help="at most this many episodes per scene")
     parser.add_argument("--navmap", help="gaussnav: the scene's navmap.npz, or a template with {scene}")
     parser.add_argument("--goals", help="gaussnav: the goals table (CSV), or a template with {scene}")
+    parser.add_argument("--goal-candidates", help="gaussnav with navigation.verify: goal_candidates.csv, or a template with {scene}")
+    parser.add_argument("--goal-images", help="gaussnav with navigation.verify: the scene's goal_images.h5, or a template with {scene}")
     parser.add_argument("--out-agent", type=Path, help="gaussnav: per-episode agent record CSV")
     parser.add_argument("--no-progress", action="store_true", help="no progress bar (workflow logs)")
     add_config_arguments(parser)
@@ -76,9 +79,12 @@ def main(argv: list[str] | None = None) -> int:
         if missing:
             raise ValueError(f"scene(s) {missing} have no episodes in {args.episodes_root}/{args.split}")
         episodes = [e for n in names for e in scenes[n].episodes[: args.limit]]
-        templates = {"navmap": args.navmap, "goals": args.goals}
+        templates = {"navmap": args.navmap, "goals": args.goals, "goal_candidates": args.goal_candidates,
+                     "goal_images": args.goal_images}
         needed = ARTIFACTS[args.agent]
-        absent = [f"--{k}" for k in needed if not templates[k]]
+        if args.agent == "gaussnav" and config.get("navigation", {}).get("verify", {}).get("enabled"):
+            needed = needed + VERIFY_ARTIFACTS
+        absent = [f"--{k.replace('_', '-')}" for k in needed if not templates[k]]
         if absent:
             raise ValueError(f"agent {args.agent} needs {', '.join(absent)}")
         artifacts = {n: {k: Path(templates[k].replace("{scene}", n)) for k in needed} for n in names}
