@@ -302,14 +302,14 @@ navigation:                 # the GaussNav agent (docs/navigation.md)
     fallback_slack: 0.1     # m beyond the nearest reachable distance if no cell is within max_distance
   verify:                   # beyond the paper: on arrival match the live frame with the goal image (matching's extractor + matcher)
     enabled: false
-    min_inliers: 30         # RANSAC F inliers that accept a candidate; below, go on to the next-ranked one
+    min_inliers: 15         # RANSAC F inliers that accept a candidate; below, go on to the next-ranked one (bench/bench_verify.py, train split)
     max_candidates: 3       # candidates tried at most (grounding.candidates of them are grounded); the last is accepted
     max_side: 320           # px, the live frame's longer side before feature extraction (the renders' scale)
 
 tables:                     # which variants fill which of the paper's tables (results/<split>/tables/)
   reference: default        # rows are compared (paired, same episodes) with this variant
   main: [default, gt_match, gt_goal]
-  ablations: [default, no_classifier, no_match, no_nvs, sift, gt_match, gt_goal, noisy_seg]
+  ablations: [default, no_classifier, no_match, no_nvs, sift, gt_match, gt_goal, noisy_seg, verify]
   error_analysis: [default, gt_match, gt_goal]
   nvs: [no_nvs, gt_nvs_1, nvs_h3, nvs_h5, default, nvs_v5, gt_nvs_h3, gt_nvs_h5, gt_nvs_v3, gt_nvs_v5]
   classifier: {with: default, without: no_classifier}
@@ -323,6 +323,7 @@ tables:                     # which variants fill which of the paper's tables (r
     gt_match: GaussNav w. GT Match
     gt_goal: GaussNav w. GT Goal Localization
     noisy_seg: GaussNav, noisy segmentation
+    verify: GaussNav + verification on arrival
     gt_nvs_1: GT original n_v=1
     nvs_h3: horizontal n_v=3
     nvs_h5: horizontal n_v=5
@@ -340,6 +341,7 @@ variants:                   # the paper's ablations: name -> overrides (README, 
   sift: {matching: {matcher: sift}}                        # OpenCV SIFT + ratio test
   gt_match: {matching: {matcher: oracle}}                  # the true instance (evaluation only)
   gt_goal: {grounding: {source: oracle_goal}}              # the true object's box ("perfect goal localization")
+  verify: {navigation: {verify: {enabled: true}}}          # beyond the paper: verify on arrival, fall back to the next-ranked candidate
   noisy_seg: {mapping: {segmentation: {source: noisy}}}    # segmentation noise on
   gt_nvs_1: {renders: {gt_renders: true, nvs: {n_v: 1}}}   # the NVS table: simulator renders ("GT")
   nvs_h3: {renders: {nvs: {n_v: 3, direction: horizontal}}}

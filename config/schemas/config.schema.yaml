@@ -533,7 +533,7 @@ properties:
         description: "beyond the paper (steps/agents/verify.py): at a stop spot, facing the candidate, match the live RGB frame with the goal image (the matching stage's extractor and matcher, RANSAC F inliers of matching.geometry); below min_inliers go on to the next instance of goal_candidates.csv"
         properties:
           enabled: {type: boolean, default: false}
-          min_inliers: {type: integer, minimum: 0, default: 30, description: RANSAC inliers that accept a candidate}
+          min_inliers: {type: integer, minimum: 0, default: 15, description: RANSAC inliers that accept a candidate}
           max_candidates: {type: integer, minimum: 1, maximum: 20, default: 3, description: "candidates tried at most (no more than grounding.candidates exist); the last is accepted unverified"}
           max_side: {type: integer, minimum: 0, maximum: 4096, default: 320, description: "pixels, the live frame's longer side before feature extraction (0 = as rendered)"}
   tables:
