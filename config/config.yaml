@@ -270,6 +270,7 @@ matching:                   # goal image vs per-instance renders: match tables a
   score: inliers            # Omega: matches (the paper) | inliers (RANSAC F; better in bench_matching)
   min_score: 0              # best Omega below this selects no instance
   candidate_fallback: next_category   # predicted category without instances: none | next_category | all
+  top_categories: 1         # candidates: instances of the k most probable categories (1 = the paper: the predicted one)
   use_classifier: true      # candidates: the predicted category's instances (false: all; the w.o. classifier ablation)
 
 navmap:                     # bird's-eye navigation map from the Semantic Gaussians (docs/navigation.md)

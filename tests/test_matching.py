@@ -127,6 +127,10 @@ def test_candidates_follow_the_prediction_and_its_fallback():
     assert candidate_instances(bed, categories, "none") == ("bed", [], False)
     assert candidate_instances(bed, categories, "next_category") == ("tv_monitor", [3], True)
     assert candidate_instances(bed, categories, "all") == ("bed", [0, 1, 2, 3], True)
+    # top_categories 2: the predicted category and the next most probable one
+    assert candidate_instances(chair, categories, "none", 2) == ("chair+sofa", [0, 1, 2], False)
+    assert candidate_instances(bed, categories, "none", 2) == ("bed+tv_monitor", [3], False)
+    assert candidate_instances(bed, categories, "none", 3) == ("bed+tv_monitor+sofa", [1, 3], False)
 
 
 def test_oracle_table_from_the_instances_truth_csv(tmp_path):

@@ -91,6 +91,7 @@ class MatchingParams:
     score: Literal["matches", "inliers"]  # Omega(s): raw matched keypoints or RANSAC inliers
     min_score: int  # an episode whose best Omega is below this selects no instance (-1)
     candidate_fallback: Literal["none", "next_category", "all"]  # candidates when the predicted category has no instance
+    top_categories: int  # candidates: the instances of the k most probable categories (1: the paper's, the predicted one)
     use_classifier: bool  # candidates: the predicted category's instances (True) or every instance (False; the workflow then passes no predictions)
 
     @property

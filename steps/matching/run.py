@@ -121,7 +121,7 @@ def _check_store(store: FeatureStore, kind: str, extractor: str, count: int, ima
 
 
 def _episodes(goals: GoalSet, predictions: dict | None, categories: dict[int, str], fallback: str,
-              path: Path | None) -> list[tuple[Episode, str]]:
+              path: Path | None, top_categories: int = 1) -> list[tuple[Episode, str]]:
     out = []
     for episode_id, goal_index in zip(goals.episode_id, goals.goal_index.tolist()):
         prediction = None
@@ -129,7 +129,7 @@ def _episodes(goals: GoalSet, predictions: dict | None, categories: dict[int, st
             if goal_index not in predictions:
                 raise MatchingInputError(f"{path}: no prediction for goal_index {goal_index} (episode {episode_id})")
             prediction = predictions[goal_index]
-        category, candidates, _ = candidate_instances(prediction, categories, fallback)
+        category, candidates, _ = candidate_instances(prediction, categories, fallback, top_categories)
         out.append((Episode(episode_id, int(goal_index), goals.goal_object_id[goal_index], category, tuple(candidates)),
                     "" if prediction is None else prediction.category))
     return out
@@ -206,7 +206,8 @@ def match_scene(inputs: MatchInputs, params: MatchingParams, outputs: MatchOutpu
     if not params.use_classifier and inputs.predictions is not None:
         raise MatchingInputError(f"{inputs.predictions}: matching.use_classifier is false, so no predictions are read")
     predictions = read_predictions(inputs.predictions, scene or goals.scene) if inputs.predictions else None
-    episodes = _episodes(goals, predictions, categories, params.candidate_fallback, inputs.predictions)
+    episodes = _episodes(goals, predictions, categories, params.candidate_fallback, inputs.predictions,
+                         params.top_categories)
     matcher = build_matcher(params, inputs, goals, scene, seed, categories)
     start = time.perf_counter()
     if isinstance(matcher, FeatureMatcher):

@@ -38,16 +38,24 @@ class Selection:
 
 
 def candidate_instances(prediction: GoalPrediction | None, instance_categories: dict[int, str],
-                        fallback: str) -> tuple[str, list[int], bool]:
+                        fallback: str, top_categories: int = 1) -> tuple[str, list[int], bool]:
     """(category matched against, candidate instance ids ascending, whether the fallback was used).
 
-    No prediction (classifier off): every instance, category "". A predicted category without
-    instances: ``fallback`` "none" gives no candidates, "next_category" the most probable category
-    (``p_<category>``) that has instances, "all" every instance."""
+    No prediction (classifier off): every instance, category "". Otherwise the instances of the
+    predicted category and, with ``top_categories`` k > 1, of the next k - 1 most probable ones
+    (``p_<category>``; the category string then joins them with "+"). None of them with instances:
+    ``fallback`` "none" gives no candidates, "next_category" the most probable category that has
+    instances, "all" every instance."""
     every = sorted(instance_categories)
     if prediction is None:
         return "", every, False
-    chosen = [i for i in every if instance_categories[i] == prediction.category]
+    wanted = [prediction.category]
+    if top_categories > 1:
+        ranked = sorted(prediction.probabilities.items(), key=lambda t: (-t[1], t[0]))
+        wanted += [c for c, _ in ranked if c != prediction.category][: top_categories - 1]
+    chosen = [i for i in every if instance_categories[i] in wanted]
+    if chosen and len(wanted) > 1:
+        return "+".join(wanted), chosen, False
     if chosen or fallback == "none":
         return prediction.category, chosen, False
     if fallback == "all":
