@@ -270,7 +270,7 @@ matching:                   # goal image vs per-instance renders: match tables a
   score: inliers            # Omega: matches (the paper) | inliers (RANSAC F; better in bench_matching)
   min_score: 0              # best Omega below this selects no instance
   candidate_fallback: next_category   # predicted category without instances: none | next_category | all
-  top_categories: 1         # candidates: instances of the k most probable categories (1 = the paper: the predicted one)
+  top_categories: 3         # candidates: instances of the k most probable categories (1 = the paper: the predicted one; the top1 variant)
   use_classifier: true      # candidates: the predicted category's instances (false: all; the w.o. classifier ablation)
 
 navmap:                     # bird's-eye navigation map from the Semantic Gaussians (docs/navigation.md)
@@ -310,7 +310,7 @@ navigation:                 # the GaussNav agent (docs/navigation.md)
 tables:                     # which variants fill which of the paper's tables (results/<split>/tables/)
   reference: default        # rows are compared (paired, same episodes) with this variant
   main: [default, gt_match, gt_goal]
-  ablations: [default, no_classifier, no_match, no_nvs, sift, gt_match, gt_goal, noisy_seg, verify]
+  ablations: [default, no_classifier, top1, no_match, no_nvs, sift, gt_match, gt_goal, noisy_seg, verify]
   error_analysis: [default, gt_match, gt_goal]
   nvs: [no_nvs, gt_nvs_1, nvs_h3, nvs_h5, default, nvs_v5, gt_nvs_h3, gt_nvs_h5, gt_nvs_v3, gt_nvs_v5]
   classifier: {with: default, without: no_classifier}
@@ -325,6 +325,8 @@ tables:                     # which variants fill which of the paper's tables (r
     gt_goal: GaussNav w. GT Goal Localization
     noisy_seg: GaussNav, noisy segmentation
     verify: GaussNav + verification on arrival
+    top1: GaussNav, predicted category only
+    rescore6: GaussNav, top 6 re-scored
     gt_nvs_1: GT original n_v=1
     nvs_h3: horizontal n_v=3
     nvs_h5: horizontal n_v=5
@@ -343,6 +345,8 @@ variants:                   # the paper's ablations: name -> overrides (README, 
   gt_match: {matching: {matcher: oracle}}                  # the true instance (evaluation only)
   gt_goal: {grounding: {source: oracle_goal}}              # the true object's box ("perfect goal localization")
   verify: {navigation: {verify: {enabled: true}}}          # beyond the paper: verify on arrival, fall back to the next-ranked candidate
+  top1: {matching: {top_categories: 1}}                    # candidates of the predicted category only (the paper's use of the classifier)
+  rescore6: {matching: {rescore: {top_k: 6}}}              # LightGlue re-scores the first pass's top 6 (one per instance)
   noisy_seg: {mapping: {segmentation: {source: noisy}}}    # segmentation noise on
   gt_nvs_1: {renders: {gt_renders: true, nvs: {n_v: 1}}}   # the NVS table: simulator renders ("GT")
   nvs_h3: {renders: {nvs: {n_v: 3, direction: horizontal}}}

@@ -483,7 +483,7 @@ properties:
       score: {enum: [matches, inliers], default: inliers, description: "Omega(s): matched keypoints (the paper) | their RANSAC inliers"}
       min_score: {type: integer, minimum: 0, default: 0, description: "an episode whose best Omega is below this selects no instance (-1)"}
       candidate_fallback: {enum: [none, next_category, all], default: next_category, description: "candidates when the predicted category has no instance: none | the most probable category that has one | all instances"}
-      top_categories: {type: integer, minimum: 1, maximum: 6, default: 1, description: "candidates are the instances of the classifier's k most probable categories (1 = the paper: the predicted category only; ignored with use_classifier false)"}
+      top_categories: {type: integer, minimum: 1, maximum: 6, default: 3, description: "candidates are the instances of the classifier's k most probable categories (1 = the paper: the predicted category only; 3, the default, recovers most of a weak classifier's errors; ignored with use_classifier false)"}
       use_classifier: {type: boolean, default: true, description: "candidates are the instances of the classifier's predicted category (false: every instance, the paper's w.o. classifier)"}
   navmap:
     type: object
