@@ -326,7 +326,6 @@ tables:                     # which variants fill which of the paper's tables (r
     noisy_seg: GaussNav, noisy segmentation
     verify: GaussNav + verification on arrival
     top1: GaussNav, predicted category only
-    rescore6: GaussNav, top 6 re-scored
     gt_nvs_1: GT original n_v=1
     nvs_h3: horizontal n_v=3
     nvs_h5: horizontal n_v=5
@@ -346,7 +345,6 @@ variants:                   # the paper's ablations: name -> overrides (README, 
   gt_goal: {grounding: {source: oracle_goal}}              # the true object's box ("perfect goal localization")
   verify: {navigation: {verify: {enabled: true}}}          # beyond the paper: verify on arrival, fall back to the next-ranked candidate
   top1: {matching: {top_categories: 1}}                    # candidates of the predicted category only (the paper's use of the classifier)
-  rescore6: {matching: {rescore: {top_k: 6}}}              # LightGlue re-scores the first pass's top 6 (one per instance)
   noisy_seg: {mapping: {segmentation: {source: noisy}}}    # segmentation noise on
   gt_nvs_1: {renders: {gt_renders: true, nvs: {n_v: 1}}}   # the NVS table: simulator renders ("GT")
   nvs_h3: {renders: {nvs: {n_v: 3, direction: horizontal}}}
