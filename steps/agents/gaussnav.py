@@ -133,7 +133,7 @@ def read_candidates_table(path: Path | str) -> dict[tuple[str, str], list[Ground
     if missing:
         raise ValueError(f"{path}: columns {missing} are missing")
     out: dict[tuple[str, str], list[GroundedGoal]] = {}
-    for i, row in enumerate(table.sort_values(["scene", "episode_id", "rank"], kind="stable").to_dict("records")):
+    for row in table.sort_values(["scene", "episode_id", "rank"], kind="stable").to_dict("records"):
         key = (str(row["scene"]), str(row["episode_id"]))
         ranked = out.setdefault(key, [])
         if int(row["rank"]) != len(ranked):
