@@ -293,7 +293,10 @@ def _empty_features(path: Path, index: int) -> None:
 
 def _config_json(**matching) -> str:
     config = cfg.load()
-    section = cfg.merge(config["matching"], {"features": {"goal_max_side": SIDE, "render_max_side": SIDE}, **matching})
+    # Candidates of the predicted category only (the paper's use of the classifier), so that the
+    # two-instance fixture checks the selection among one category's instances.
+    section = cfg.merge(config["matching"], {"features": {"goal_max_side": SIDE, "render_max_side": SIDE},
+                                             "top_categories": 1, **matching})
     return json.dumps({"seed": 0, "matching": section})
 
 
