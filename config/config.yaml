@@ -96,6 +96,7 @@ explore:                    # frontier exploration in the first episode of each 
     every_k: 1              # with mode every_k
     min_translation: 0.4    # m, with mode pose_change
     min_rotation: 50.0      # deg, with mode pose_change
+    min_new_area: 1.0       # m^2, with mode pose_change: a frame seeing this much floor no kept frame saw is kept too
   compression_level: 4      # gzip level of the HDF5 datasets
 
 mapping:                    # Semantic Gaussian construction (docs/mapping.md); CPU-sized defaults

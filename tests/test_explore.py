@@ -9,7 +9,8 @@ import h5py
 import numpy as np
 import pytest
 
-from steps.explore.occupancy import back_project
+from steps.explore.frontier import LOOP_RADIUS, LOOP_STEPS, FrontierExplorer
+from steps.explore.occupancy import ExplorationMaps, OccupancyParams, back_project
 from steps.explore.run import FrameSelector, KeepParams
 from steps.explore.store import Frame, ObservationFileError, ObservationReader, ObservationWriter
 from steps.geometry import intrinsics, pose_matrix, quat_from_yaw
@@ -147,6 +148,64 @@ def test_frame_selection_modes():
     assert [i for i, p in enumerate(spins) if turned.keep(i, p)] == [0, 2, 4]
     with pytest.raises(ValueError, match="explore.keep.mode"):
         KeepParams(mode="sometimes", every_k=1, min_translation=0.4, min_rotation=50.0)
+
+
+def test_frame_selection_keeps_frames_that_see_new_floor():
+    """A spin in place at 30 degrees a turn with a 42-degree camera: keeping every second frame (the
+    50-degree rule) leaves wedges of floor only the dropped frames saw; ``min_new_area`` keeps those
+    frames, so the kept frames see what all frames saw (real renderer, real depth carving)."""
+    floor = MeshObject(1, [box((8, 0.1, 8), (0, -0.05, 0), 0)], [np.full((8, 8, 3), 120, np.uint8)])
+    walls = MeshObject(2, [box((8, 2.6, 0.1), (0, 1.3, z), 0) for z in (-4.05, 4.05)]
+                       + [box((0.1, 2.6, 8), (x, 1.3, 0), 0) for x in (-4.05, 4.05)], [np.full((8, 8, 3), 90, np.uint8)])
+    renderer = MeshRenderer([floor, walls])
+    params = OccupancyParams(cell=0.05, size_m=12.0, obstacle_band=(0.35, 0.85), pixel_stride=4, min_depth=0.5, max_depth=5.0)
+    maps = ExplorationMaps(params, np.zeros(3), floor_height=0.0)
+    poses = [pose_matrix(np.array([0.0, 1.31, 0.0]), quat_from_yaw(math.radians(30 * i))) for i in range(12)]
+    depths = [renderer.render(c2w, 96, 128, 42.0).depth for c2w in poses]
+    renderer.release()
+
+    def seen(selector: FrameSelector) -> tuple[list[int], np.ndarray]:
+        kept, grid = [], np.zeros(maps.frame.shape, bool)
+        for i, (c2w, depth) in enumerate(zip(poses, depths)):
+            if selector.keep(i, c2w, lambda c2w=c2w, depth=depth: maps.carved_cells(depth, c2w, 42.0)):
+                kept.append(i)
+                grid[maps.carved_cells(depth, c2w, 42.0)] = True
+        return kept, grid
+
+    all_kept, all_seen = seen(FrameSelector(KeepParams("every", 1, 0.4, 50.0)))
+    rule_kept, rule_seen = seen(FrameSelector(KeepParams("pose_change", 1, 0.4, 50.0)))
+    novel_kept, novel_seen = seen(FrameSelector(KeepParams("pose_change", 1, 0.4, 50.0, min_new_area=0.5),
+                                                maps.frame.shape, params.cell))
+    assert rule_kept == [0, 2, 4, 6, 8, 10]
+    assert rule_seen.sum() < 0.9 * all_seen.sum()  # the wedges between kept frames
+    assert set(rule_kept) < set(novel_kept) and novel_seen.sum() >= 0.99 * all_seen.sum()
+    # The novelty rule alone (no turn or move is ever enough): the spin keeps what sees new floor,
+    # and the same spin again keeps nothing.
+    novelty_only = FrameSelector(KeepParams("pose_change", 1, 100.0, 720.0, min_new_area=0.5), maps.frame.shape, params.cell)
+    first = [i for i, (c2w, depth) in enumerate(zip(poses, depths))
+             if novelty_only.keep(i, c2w, lambda c2w=c2w, depth=depth: maps.carved_cells(depth, c2w, 42.0))]
+    second = [i for i, (c2w, depth) in enumerate(zip(poses, depths))
+              if novelty_only.keep(12 + i, c2w, lambda c2w=c2w, depth=depth: maps.carved_cells(depth, c2w, 42.0))]
+    assert len(first) >= 9 and second == []
+
+
+def test_a_back_and_forth_loop_counts_as_stuck():
+    """Two cells whose plans send the agent to each other: every move is more than 0.1 m, so the
+    progress test alone never fires; the loop test does, and not again until a new window has passed."""
+    explorer = FrontierExplorer.__new__(FrontierExplorer)
+    explorer.trajectory, explorer._loop_from = [], 0
+    a, b = np.array([5.68, 0.0, 4.41]), np.array([5.72, 0.0, 4.65])
+    for step in range(LOOP_STEPS - 1):
+        explorer.trajectory.append(a if (step // 7) % 2 == 0 else b)
+    assert not explorer._looping(explorer.trajectory[-1])  # not a whole window yet
+    explorer.trajectory.append(b)
+    assert explorer._looping(b)
+    explorer._loop_from = len(explorer.trajectory)  # what an abandon does
+    explorer.trajectory += [a, b] * 5
+    assert not explorer._looping(b)
+    straight = FrontierExplorer.__new__(FrontierExplorer)
+    straight.trajectory, straight._loop_from = [np.array([0.1 * i, 0.0, 0.0]) for i in range(LOOP_STEPS)], 0
+    assert 0.1 * LOOP_STEPS > LOOP_RADIUS and not straight._looping(straight.trajectory[-1])
 
 
 # ----------------------------------------------------------------------------- the stage

@@ -168,6 +168,7 @@ properties:
           every_k: {type: integer, minimum: 1, default: 1}
           min_translation: {type: number, minimum: 0, default: 0.4}
           min_rotation: {type: number, minimum: 0, default: 50.0}
+          min_new_area: {type: number, minimum: 0, default: 0.0}
       compression_level: {type: integer, minimum: 0, maximum: 9, default: 4}
   mapping:
     type: object

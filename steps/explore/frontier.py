@@ -12,7 +12,9 @@ Failures handled:
   ``COMFORT`` metres (beyond the agent radius) of mapped obstacles;
 - collisions: a blocked forward step marks the cells just ahead as obstacles, and a heading that
   bumped without moving at a cell is not taken there again;
-- getting stuck (no progress for ``stuck_steps`` steps, or no waypoint): the current goal is
+- getting stuck (no progress for ``stuck_steps`` steps, a loop that keeps every position of the last
+  ``LOOP_STEPS`` steps within ``LOOP_RADIUS`` of the agent, as when two cells' plans send the agent
+  back and forth between them, or no waypoint): the current goal is
   blacklisted (a disk of ``blacklist_radius``) and another frontier is chosen; when the agent made
   no progress it first backs out along its own path (``ESCAPE_BACK`` metres of it, for at most
   ``ESCAPE_STEPS`` steps), so that a spot it cannot leave forwards (a narrow gap between pieces of
@@ -47,6 +49,8 @@ TRAPPED_M2 = 6.0  # the agent counts as in a pocket when less floor than this is
 LARGE_FRONTIER_CELLS = 30  # out of a pocket, the tighter plans go only to frontiers at least this long
 COMFORT = 0.15  # metres beyond the agent radius within which paths to a frontier slow down near obstacles
 MIN_SPEED = 0.25  # the slowest share of speed there (right at an obstacle)
+LOOP_STEPS = 40  # steps of the loop test's window (a spin in place takes 12 at 30 degrees a turn)
+LOOP_RADIUS = 0.3  # metres; staying this near for LOOP_STEPS steps is no progress, however it moves
 
 
 @dataclass(frozen=True)
@@ -104,6 +108,7 @@ class FrontierExplorer:
         self._steps = 0
         self._escape: tuple[tuple[int, int], int] | None = None  # (map cell to back out to, steps left)
         self._blocked: dict[tuple[int, int], set[int]] = {}  # map cell -> headings (yaw keys) that bumped there
+        self._loop_from = 0  # trajectory index where the loop test's window may begin (the last abandon)
 
     # -- Agent protocol --------------------------------------------------------------------
     def reset(self, episode: Episode | None, observation: Observation) -> None:
@@ -122,6 +127,7 @@ class FrontierExplorer:
         self._steps = 0
         self._escape = None
         self._blocked = {}
+        self._loop_from = 0
 
     def act(self, observation: Observation) -> str:
         action = self._decide(observation)
@@ -304,10 +310,19 @@ class FrontierExplorer:
         return int(r), int(c)
 
     def _stuck(self, position: np.ndarray) -> bool:
+        if self._looping(position):
+            return True
         if self._progress_anchor is None or np.linalg.norm(position - self._progress_anchor[0]) > 0.1:
             self._progress_anchor = (np.array(position), self._steps)
             return False
         return self._steps - self._progress_anchor[1] > self.params.stuck_steps
+
+    def _looping(self, position: np.ndarray) -> bool:
+        """Every position of the last ``LOOP_STEPS`` steps (since the last abandon) within ``LOOP_RADIUS``."""
+        if len(self.trajectory) - self._loop_from < LOOP_STEPS:
+            return False
+        recent = np.asarray(self.trajectory[-LOOP_STEPS:])  # [LOOP_STEPS, 3]
+        return bool(np.linalg.norm(recent - position, axis=1).max() < LOOP_RADIUS)
 
     def _start_escape(self) -> bool:
         """Set the escape target: the point ``ESCAPE_BACK`` metres back along the agent's path."""
@@ -373,4 +388,5 @@ class FrontierExplorer:
         cv2.circle(self.blacklist.view(np.uint8), (g[1], g[0]), radius, 1, -1)
         self.goal_cell = None
         self._progress_anchor = None
+        self._loop_from = len(self.trajectory)
         self.goals_abandoned += 1

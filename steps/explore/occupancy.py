@@ -78,27 +78,40 @@ class ExplorationMaps:
         self.visited = np.zeros((n, n), bool)  # [R, C], cells the agent's centre passed
         self._last_visited: tuple[int, int] | None = None
 
-    def update(self, depth: np.ndarray, c2w: np.ndarray, hfov: float) -> None:
-        """Add one depth image [H, W] (metres, planar) taken from ``c2w``."""
+    def _sampled(self, depth: np.ndarray, c2w: np.ndarray, hfov: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """World points [N, 3] of the sampled pixels, their depth readings [N] and the valid mask [N]."""
         p = self.params
         points, _ = back_project(depth, c2w, hfov, p.pixel_stride)
         d = depth[p.pixel_stride // 2 :: p.pixel_stride, p.pixel_stride // 2 :: p.pixel_stride].ravel()
-        valid = d > p.min_depth + 1e-4
-        hit = valid & (d < p.max_depth - 1e-4)
+        return points, d, d > p.min_depth + 1e-4
+
+    def carved_cells(self, depth: np.ndarray, c2w: np.ndarray, hfov: float,
+                     sampled: tuple[np.ndarray, np.ndarray, np.ndarray] | None = None) -> tuple[np.ndarray, np.ndarray]:
+        """(rows, cols) of the map cells one depth image [H, W] sees: the floor projection of every
+        valid ray that looks level or down, to its hit or to max range (a ray looking up passes over
+        things that hide the floor). In bounds; a cell may repeat."""
+        points, _, valid = sampled if sampled is not None else self._sampled(depth, c2w, hfov)
         eye = c2w[:3, 3]
-        # Free-space carving along the floor projection of every valid ray that looks level or down
-        # (to the hit, or to max range): a ray looking up passes over things that hide the floor.
         targets = points[valid & (points[:, 1] <= eye[1] + 1e-6)]
         offsets = targets[:, [0, 2]] - eye[[0, 2]]
         lengths = np.linalg.norm(offsets, axis=1)
-        steps = int(math.ceil(lengths.max() / (0.5 * p.cell))) + 1 if len(lengths) else 0
-        if steps:
-            t = np.linspace(0.0, 1.0, steps)
-            xs = eye[0] + offsets[:, 0:1] * t
-            zs = eye[2] + offsets[:, 1:2] * t
-            rows, cols = self.frame.world_to_cell(xs.ravel(), zs.ravel())
-            ok = self.frame.in_bounds(rows, cols)
-            self.explored[rows[ok], cols[ok]] = True
+        steps = int(math.ceil(lengths.max() / (0.5 * self.params.cell))) + 1 if len(lengths) else 0
+        if not steps:
+            return np.zeros(0, int), np.zeros(0, int)
+        t = np.linspace(0.0, 1.0, steps)
+        xs = eye[0] + offsets[:, 0:1] * t
+        zs = eye[2] + offsets[:, 1:2] * t
+        rows, cols = self.frame.world_to_cell(xs.ravel(), zs.ravel())
+        ok = self.frame.in_bounds(rows, cols)
+        return rows[ok], cols[ok]
+
+    def update(self, depth: np.ndarray, c2w: np.ndarray, hfov: float) -> None:
+        """Add one depth image [H, W] (metres, planar) taken from ``c2w``."""
+        p = self.params
+        points, d, valid = sampled = self._sampled(depth, c2w, hfov)
+        hit = valid & (d < p.max_depth - 1e-4)
+        rows, cols = self.carved_cells(depth, c2w, hfov, sampled)
+        self.explored[rows, cols] = True
         # Obstacles: hits within the height band.
         heights = points[:, 1] - self.floor_height
         band = hit & (heights >= p.obstacle_band[0]) & (heights <= p.obstacle_band[1])

@@ -5,6 +5,7 @@ from __future__ import annotations
 import math
 import time
 from dataclasses import dataclass, field
+from typing import Callable
 
 import numpy as np
 from tqdm import tqdm
@@ -23,6 +24,7 @@ class KeepParams:
     every_k: int  # steps, with mode every_k
     min_translation: float  # metres since the last kept frame, with mode pose_change
     min_rotation: float  # degrees since the last kept frame, with mode pose_change
+    min_new_area: float = 0.0  # m^2; with mode pose_change a frame that sees this much floor no kept frame saw is kept too (0 = off)
 
     def __post_init__(self) -> None:
         if self.mode not in ("every", "every_k", "pose_change"):
@@ -30,14 +32,24 @@ class KeepParams:
 
 
 class FrameSelector:
-    """Decides which observations go to the store."""
+    """Decides which observations go to the store.
 
-    def __init__(self, params: KeepParams):
+    With ``min_new_area`` the selector also keeps a frame whose view (``view_cells``: the map cells
+    its depth sees, :meth:`ExplorationMaps.carved_cells`) holds at least that much floor that no kept
+    frame has seen: turning in place by less than ``min_rotation`` with a camera narrower than the
+    turn leaves wedges of floor that only the dropped frames saw, and the map never learns them.
+    """
+
+    def __init__(self, params: KeepParams, map_shape: tuple[int, int] | None = None, cell: float = 0.0):
         self.params = params
         self._last: np.ndarray | None = None
+        self._cell_area = cell * cell
+        self._seen = np.zeros(map_shape, bool) if map_shape is not None and params.min_new_area > 0 else None  # [R, C]
 
-    def keep(self, step: int, c2w: np.ndarray) -> bool:
+    def keep(self, step: int, c2w: np.ndarray, view_cells: Callable[[], tuple[np.ndarray, np.ndarray]] | None = None) -> bool:
+        """``view_cells`` (called only when needed) gives the frame's seen cells (rows, cols)."""
         p = self.params
+        cells = None
         if self._last is None or p.mode == "every":
             decision = True
         elif p.mode == "every_k":
@@ -47,8 +59,16 @@ class FrameSelector:
             cos = (np.trace(self._last[:3, :3].T @ c2w[:3, :3]) - 1.0) / 2.0
             turned = math.degrees(math.acos(max(-1.0, min(1.0, cos))))
             decision = moved >= p.min_translation or turned >= p.min_rotation
+            if not decision and self._seen is not None and view_cells is not None:
+                cells = view_cells()
+                new = ~self._seen[cells]
+                unique = np.unique(cells[0][new] * self._seen.shape[1] + cells[1][new]).size
+                decision = unique * self._cell_area >= p.min_new_area
         if decision:
             self._last = np.array(c2w)
+            if self._seen is not None and view_cells is not None:
+                cells = cells if cells is not None else view_cells()
+                self._seen[cells] = True
         return decision
 
 
@@ -99,13 +119,16 @@ def explore(sim: Simulator, start: Episode, params: ExplorerParams, keep: KeepPa
     """Explore ``sim``'s scene from ``start``'s start pose; append kept frames to ``writer``."""
     began = time.perf_counter()
     explorer = FrontierExplorer(params)
-    selector = FrameSelector(keep)
     obs = sim.reset(start)
     explorer.reset(start, obs)
+    maps = explorer.maps
+    selector = FrameSelector(keep, maps.frame.shape, maps.params.cell)
     kept = 0
     with tqdm(total=params.max_steps, desc="explore", unit="step", disable=not progress, leave=False) as bar:
         while True:
-            if selector.keep(obs.step, obs.camera_pose):
+            view_cells = None if obs.depth is None else (
+                lambda o=obs: maps.carved_cells(o.depth, o.camera_pose, params.hfov))
+            if selector.keep(obs.step, obs.camera_pose, view_cells):
                 if writer is not None:
                     writer.append(_frame(obs))
                 kept += 1
