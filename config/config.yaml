@@ -159,13 +159,16 @@ mapping:                    # Semantic Gaussian construction (docs/mapping.md); 
       device: auto
 
 instances:                  # object instances from the Semantic Gaussians (docs/instances.md)
-  eps: 0.15                 # m, DBSCAN neighbourhood radius over the centres of one label's Gaussians
-  min_samples: 10           # Gaussians within eps for a core point
+  eps: 0.06                 # m, DBSCAN neighbourhood radius over the centres of one label's Gaussians (fine: fragments)
+  min_samples: 6            # Gaussians within eps for a core point
   voxel_size: 0.02          # m, centres pooled into voxels before DBSCAN (0 = none)
   opacity_floor: 0.3        # less opaque Gaussians are not clustered
   min_class_score: 0.0      # Gaussians whose label's probability is lower are not clustered
   min_gaussians: 30         # smaller clusters are dropped
   min_extent: 0.1           # m, clusters whose largest box side is shorter are dropped
+  merge_gap: 0.25           # m: fragments this near merge, nearest first, while the union fits max_extent (0 = off)
+  max_extent:               # m, one object's largest horizontal box side (train split's objects: p95 x 1.15 or so)
+    {chair: 0.85, sofa: 2.6, plant: 1.2, bed: 2.6, toilet: 0.85, tv_monitor: 1.6}
   views:                    # the training frames that see an instance, ranked by a goal-like score
     max_views: 3            # kept per instance (the paper renders 3)
     min_pixels: 400         # sensor pixels of the instance a candidate must show

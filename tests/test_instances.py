@@ -20,6 +20,7 @@ from steps.instances import (
     InstancesFileError,
     SensorCamera,
     cluster_instances,
+    merge_fragments,
     rank_views,
     read_instances,
 )
@@ -34,7 +35,7 @@ CLASSES = ["background", "chair", "sofa", "plant", "bed", "toilet", "tv_monitor"
 # so its Gaussians are 2-4 cm apart and an object's surface has gaps of a few cm).
 PARAMS = {
     "eps": 0.2, "min_samples": 10, "voxel_size": 0.0, "opacity_floor": 0.3, "min_class_score": 0.0,
-    "min_gaussians": 30, "min_extent": 0.1,
+    "min_gaussians": 30, "min_extent": 0.1, "merge_gap": 0.0, "max_extent": {},
     "views": {"max_views": 3, "min_pixels": 400, "stride": 4, "surface_radius": 0.05, "occlusion_tolerance": 0.05,
               "distance_range": [0.5, 2.0], "distance_falloff": 1.0, "target_coverage": 0.1},
     "evaluation": {"min_pixels": 200, "min_share": 0.5, "merge_share": 0.2},
@@ -139,6 +140,36 @@ def test_dbscan_one_instance_per_object_none_merged():
     # eps larger than the 0.30 m gap merges the two nearest chairs: eps is what separates them
     merged, _ = cluster_instances(means, opacities, labels, None, CLASSES, params(eps=0.32))
     assert sum(i.category == "chair" for i in merged) == 2
+
+
+def test_fragments_of_one_object_merge_and_copies_side_by_side_do_not():
+    """A fine eps cuts each chair into seat and back; merging joins the parts (nearest first) as
+    long as the union fits one chair, so two touching copies 0.12 m apart stay two instances."""
+    rng = np.random.default_rng(3)
+    chairs = []
+    for x0 in (0.0, 0.57):  # two 0.45 m chairs, 0.12 m apart
+        seat = box_surface(rng, (x0, 0.4, 0.0), (x0 + 0.45, 0.45, 0.45), 1500)
+        back = box_surface(rng, (x0, 0.55, 0.40), (x0 + 0.45, 0.95, 0.45), 900)  # 0.10 m above the seat
+        chairs += [seat, back]
+    means = np.concatenate(chairs)
+    owner = np.repeat([0, 0, 1, 1], [c.shape[0] for c in chairs])
+    labels = np.ones(means.shape[0], int)
+    opacities = np.ones(means.shape[0])
+    fine, stats = cluster_instances(means, opacities, labels, None, CLASSES, params(eps=0.06, min_samples=6))
+    assert len(fine) == 4 and stats.per_category["chair"]["fragments"] == 4  # seat and back apart
+    merged, stats = cluster_instances(means, opacities, labels, None, CLASSES,
+                                      params(eps=0.06, min_samples=6, merge_gap=0.25, max_extent={"chair": 0.8}))
+    assert len(merged) == 2 and stats.per_category["chair"]["fragments"] == 4
+    assert sorted(np.unique(owner[i.members]).tolist() for i in merged) == [[0], [1]]  # one chair each, whole
+    assert sum(i.gaussian_count for i in merged) == means.shape[0]
+    # Without a size limit the 0.12 m gap between the copies merges them too; without a gap nothing merges.
+    unlimited, _ = cluster_instances(means, opacities, labels, None, CLASSES, params(eps=0.06, min_samples=6, merge_gap=0.25))
+    assert len(unlimited) == 1
+    assert merge_fragments(means, np.zeros(means.shape[0], np.int64), 0.25, 0.8).tolist() == [0] * means.shape[0]
+    cluster = np.repeat([0, 1, 2, 3], [c.shape[0] for c in chairs])
+    assert np.array_equal(merge_fragments(means, cluster, 0.0, 0.8), cluster)
+    joined = merge_fragments(means, np.where(np.arange(means.shape[0]) % 50 == 0, -1, cluster), 0.25, 0.8)
+    assert set(np.unique(joined).tolist()) == {-1, 0, 2}  # noise stays noise; a merge keeps the smaller label
 
 
 def test_dbscan_drops_outliers_and_survives_noisy_labels():

@@ -270,6 +270,8 @@ properties:
       min_class_score: {type: number, minimum: 0, maximum: 1, default: 0.0, description: Gaussians whose label's class probability is lower are not clustered}
       min_gaussians: {type: integer, minimum: 1, default: 30, description: smaller clusters are dropped}
       min_extent: {type: number, minimum: 0, default: 0.1, description: "metres, clusters whose largest box side is shorter are dropped"}
+      merge_gap: {type: number, minimum: 0, default: 0.0, description: "metres: DBSCAN clusters this near each other merge (closest first) while the union's largest horizontal box side stays within max_extent; 0 = no merging"}
+      max_extent: {type: object, additionalProperties: {type: number, exclusiveMinimum: 0}, default: {}, description: "metres per category: the largest horizontal box side a merged instance may reach; a category absent has no limit"}
       views:
         type: object
         additionalProperties: false

@@ -6,11 +6,11 @@ Modules: params (the ``instances:`` config dataclasses), cluster (DBSCAN per goa
 objects), figure (top-down PNG), run (the stage), __main__ (CLI). See docs/instances.md.
 """
 
-from .cluster import ClusterStats, Instance, cluster_instances, dbscan_labels
+from .cluster import ClusterStats, Instance, cluster_instances, dbscan_labels, merge_fragments
 from .params import EvaluationParams, InstanceParams, ViewParams
 from .store import InstanceSet, InstancesFileError, read_instances, write_instances
 from .views import DepthFrame, SensorCamera, ViewScore, rank_views
 
 __all__ = ["ClusterStats", "DepthFrame", "EvaluationParams", "Instance", "InstanceParams", "InstanceSet",
            "InstancesFileError", "SensorCamera", "ViewParams", "ViewScore", "cluster_instances", "dbscan_labels",
-           "rank_views", "read_instances", "write_instances"]
+           "merge_fragments", "rank_views", "read_instances", "write_instances"]

@@ -5,8 +5,15 @@ opacity is at least ``opacity_floor`` and whose class probability is at least ``
 are clustered by their centres with scikit-learn's DBSCAN (``eps`` metres, ``min_samples``).
 With ``voxel_size > 0`` the centres are first pooled into cubic voxels (one point per occupied voxel
 at the mean of its centres, weighted by its count), so the cost does not grow with the map's
-density while ``min_samples`` keeps counting Gaussians. Noise points are dropped, then clusters
-with fewer than ``min_gaussians`` Gaussians or whose largest box side is below ``min_extent``.
+density while ``min_samples`` keeps counting Gaussians. Noise points are dropped.
+
+With ``merge_gap > 0`` the DBSCAN clusters are fragments to be joined: a small ``eps`` keeps the
+copies of a dining set (chairs a hand's width apart) apart but cuts single objects into parts (a
+seat, a back, the legs), so same-label clusters whose nearest members are within ``merge_gap``
+are merged, nearest pair first (single linkage), as long as the union's largest horizontal box
+side stays within the category's ``max_extent`` (the size of one object: two chairs side by side
+exceed it, a chair's seat and back do not). Then clusters with fewer than ``min_gaussians``
+Gaussians or whose largest box side is below ``min_extent`` are dropped.
 
 Instances are numbered 0.. in the checkpoint's class order, then by their smallest member index:
 the same map gives the same instances.
@@ -17,7 +24,10 @@ from __future__ import annotations
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 
+import math
+
 import numpy as np
+from scipy.spatial import cKDTree
 from sklearn.cluster import DBSCAN
 
 from .params import InstanceParams
@@ -73,6 +83,52 @@ def dbscan_labels(points: np.ndarray, eps: float, min_samples: int, voxel_size: 
     return model.labels_.astype(np.int64)
 
 
+def merge_fragments(points: np.ndarray, cluster: np.ndarray, gap: float, max_extent: float) -> np.ndarray:
+    """Cluster labels [P] after merging the clusters of ``cluster`` [P] (-1 = noise, kept) whose
+    nearest points (``points`` [P, 3]) are within ``gap`` metres, nearest pair first, while the
+    merged box's largest horizontal (x, z) side stays within ``max_extent`` metres. A merged
+    cluster takes the smallest label of its parts."""
+    ids = np.unique(cluster[cluster >= 0])
+    if ids.shape[0] < 2 or gap <= 0:
+        return cluster
+    parts = [points[cluster == c] for c in ids]
+    lows = np.array([p.min(axis=0) for p in parts])  # [F, 3]
+    highs = np.array([p.max(axis=0) for p in parts])  # [F, 3]
+    trees = [cKDTree(p) for p in parts]
+    pairs = []  # (distance of the nearest points, fragment a, fragment b)
+    for a in range(len(parts)):
+        for b in range(a + 1, len(parts)):
+            box_gap = np.maximum(0.0, np.maximum(lows[a] - highs[b], lows[b] - highs[a]))
+            if float(np.linalg.norm(box_gap)) > gap:
+                continue
+            small, large = (a, b) if parts[a].shape[0] <= parts[b].shape[0] else (b, a)
+            distance = float(trees[large].query(parts[small], k=1, distance_upper_bound=gap)[0].min())
+            if math.isfinite(distance) and distance <= gap:
+                pairs.append((distance, a, b))
+    root = list(range(len(parts)))
+
+    def find(i: int) -> int:
+        while root[i] != i:
+            root[i] = root[root[i]]
+            i = root[i]
+        return i
+
+    for _, a, b in sorted(pairs):
+        ra, rb = find(a), find(b)
+        if ra == rb:
+            continue
+        low, high = np.minimum(lows[ra], lows[rb]), np.maximum(highs[ra], highs[rb])
+        if max(high[0] - low[0], high[2] - low[2]) > max_extent:
+            continue
+        keep, gone = min(ra, rb), max(ra, rb)
+        root[gone] = keep
+        lows[keep], highs[keep] = low, high
+    merged = cluster.copy()
+    for f, c in enumerate(ids):
+        merged[cluster == c] = ids[find(f)]
+    return merged
+
+
 def cluster_instances(means: np.ndarray, opacities: np.ndarray, labels: np.ndarray, class_scores: np.ndarray | None,
                       classes: Sequence[str], params: InstanceParams) -> tuple[list[Instance], ClusterStats]:
     """Instances of every goal class (``classes[1:]``; class 0 is background).
@@ -99,8 +155,11 @@ def cluster_instances(means: np.ndarray, opacities: np.ndarray, labels: np.ndarr
         of_label = labels == label
         idx = np.flatnonzero(of_label & keep)
         cl = dbscan_labels(means[idx], params.eps, params.min_samples, params.voxel_size)
+        fragments = int(np.unique(cl[cl >= 0]).shape[0])
+        if params.merge_gap > 0:
+            cl = merge_fragments(means[idx], cl, params.merge_gap, float(params.max_extent.get(category, math.inf)))
         row = {"labelled": int(of_label.sum()), "clustered": int(idx.shape[0]), "noise": int((cl < 0).sum()),
-               "clusters": 0, "dropped_small": 0, "instances": 0}
+               "fragments": fragments, "clusters": 0, "dropped_small": 0, "instances": 0}
         found = []
         for c in np.unique(cl[cl >= 0]):
             members = idx[cl == c]  # ascending (idx is)

@@ -45,5 +45,7 @@ class InstanceParams:
     min_class_score: float  # Gaussians whose label's class probability is below this are not clustered
     min_gaussians: int  # clusters with fewer Gaussians are dropped
     min_extent: float  # metres: clusters whose largest box side is shorter are dropped
+    merge_gap: float  # metres: DBSCAN clusters this near each other merge while the union fits max_extent (0 = no merging)
+    max_extent: dict[str, float]  # metres per category: largest horizontal box side a merged instance may reach (absent = no limit)
     views: ViewParams
     evaluation: EvaluationParams
