@@ -55,3 +55,58 @@ def test_cuda_matches_cpu_reference(impl):
         torch.testing.assert_close(a, b, rtol=1e-3, atol=1e-4)
     if impl == "reference":
         assert torch.equal(out.stats.n_pixels.cpu(), ref.stats.n_pixels)
+
+
+def test_auto_cuda_impl_is_the_reference_model(monkeypatch):
+    """cuda_impl "auto" composites with the reference (never gsplat, whose alpha clamp and missing
+    cut-off are a different model); composite_cuda runs on any device, so this runs on the CPU."""
+    from steps.raster import cuda
+    from steps.raster.projection import project
+    from steps.raster.reference import composite_reference
+
+    monkeypatch.setattr(cuda, "gsplat_usable", lambda: True)  # even where gsplat would run
+    monkeypatch.setattr(cuda, "_composite_gsplat", lambda *a: pytest.fail("auto must not call gsplat"))
+    scene = random_scene(200, n_classes=2, seed=1, width=32)
+    cam = pinhole_camera(32, 24)
+    settings = RasterSettings()
+    splats = project(scene.means, scene.log_radii, scene.logit_opacities, scene.colours, scene.semantic_logits,
+                     cam, settings)
+    image, trans, n_pixels, weight_sum, used = cuda.composite_cuda(splats, cam.width, cam.height, settings)
+    ref_image, ref_trans, ref_n, ref_w = composite_reference(splats, cam.width, cam.height, settings)
+    assert used == "cuda-reference"
+    assert torch.equal(image, ref_image) and torch.equal(trans, ref_trans) and torch.equal(n_pixels, ref_n)
+
+
+def test_gsplat_on_request_fails_clearly_where_it_cannot_run(monkeypatch):
+    from steps.raster import cuda
+    from steps.raster.projection import project
+
+    monkeypatch.setattr(cuda, "gsplat_usable", lambda: False)
+    scene = random_scene(10, seed=2, width=16)
+    cam = pinhole_camera(16, 12)
+    splats = project(scene.means, scene.log_radii, scene.logit_opacities, scene.colours, None, cam, RasterSettings())
+    with pytest.raises(RuntimeError, match="cuda_impl 'gsplat'"):
+        cuda.composite_cuda(splats, 16, 12, RasterSettings(cuda_impl="gsplat"))
+
+
+@requires_cuda
+def test_default_cuda_path_renders_the_cpu_model_with_opaque_splats():
+    """The default CUDA path (backend "cuda", cuda_impl "auto") against the CPU reference and the Numba
+    kernels on a scene with opacities up to 1, where gsplat's 0.999 clamp and missing 3-sigma cut-off
+    would differ: every output and gradient agrees to float rounding."""
+    scene = random_scene(800, n_classes=3, seed=3, width=64)
+    scene = type(scene)(scene.means, scene.log_radii, scene.logit_opacities + 4.0, scene.colours,
+                        scene.semantic_logits)  # opacities mostly above 0.9
+    cam = pinhole_camera(64, 48)
+    settings = RasterSettings()
+    ref, ref_grads = _render(scene, cam, "reference", settings, "cpu")
+    fast, fast_grads = _render(scene, cam, "numba", settings, "cpu")
+    out, grads = _render(scene, cam, "auto", settings, "cuda")
+    assert out.backend == "cuda-reference"
+    for a, b, c in ((out.colour, ref.colour, fast.colour), (out.depth, ref.depth, fast.depth),
+                    (out.silhouette, ref.silhouette, fast.silhouette), (out.semantics, ref.semantics, fast.semantics)):
+        torch.testing.assert_close(a.detach().cpu(), b.detach(), rtol=1e-4, atol=1e-5)
+        torch.testing.assert_close(a.detach().cpu(), c.detach(), rtol=1e-4, atol=1e-5)
+    for a, b in zip(grads, ref_grads):
+        torch.testing.assert_close(a, b, rtol=1e-3, atol=1e-4)
+    torch.testing.assert_close(out.stats.weight_sum.cpu(), ref.stats.weight_sum, rtol=1e-4, atol=1e-5)

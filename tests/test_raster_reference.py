@@ -143,3 +143,30 @@ def test_auto_backend_falls_back_to_reference_for_camera_gradients():
     assert out.backend == "reference"
     (out.colour.sum() + out.depth.sum()).backward()
     assert pose.grad is not None and torch.isfinite(pose.grad).all() and pose.grad.abs().sum() > 0
+
+
+@pytest.mark.parametrize("backend", ["reference", "numba"])
+@pytest.mark.parametrize("matrix, entry, value", [
+    ("intrinsics", (1, 0), 0.3), ("intrinsics", (2, 0), 1e-3), ("intrinsics", (2, 1), -2.0),
+    ("intrinsics", (2, 2), 2.0), ("world_to_camera", (3, 0), 0.5), ("world_to_camera", (3, 3), 2.0),
+])
+def test_camera_entries_the_kernels_do_not_read_are_refused(backend, matrix, entry, value):
+    scene = random_scene(20, seed=0, width=16)
+    cam = pinhole_camera(16, 12)
+    mats = {"intrinsics": cam.intrinsics.clone(), "world_to_camera": cam.world_to_camera.clone()}
+    mats[matrix][entry] = value
+    bad = Camera(mats["intrinsics"], mats["world_to_camera"], 16, 12)
+    with pytest.raises(ValueError, match=rf"camera\.{matrix}\[{entry[0]}, {entry[1]}\] is {value!r}"):
+        rasterize(scene.means, scene.log_radii, scene.logit_opacities, scene.colours, bad, backend=backend)
+
+
+def test_camera_check_names_the_batch_element_and_accepts_read_entries():
+    scene = random_scene(20, seed=0, width=16)
+    cam = pinhole_camera(16, 12)
+    k = cam.intrinsics.clone()
+    k[0, 1] = 0.7  # skew: read by every backend, so allowed
+    ks = torch.stack([k, k.clone()])
+    rasterize(scene.means, scene.log_radii, scene.logit_opacities, scene.colours, Camera(ks, cam.world_to_camera, 16, 12))
+    ks[1, 1, 0] = 0.1
+    with pytest.raises(ValueError, match=r"camera\.intrinsics\[1\]\[1, 0\] is 0\.1"):
+        rasterize(scene.means, scene.log_radii, scene.logit_opacities, scene.colours, Camera(ks, cam.world_to_camera, 16, 12))

@@ -14,7 +14,7 @@ Conventions:
   background; depth = sum T_i a_i z_i, silhouette = sum T_i a_i.
 
 Entry point: :func:`rasterize`. Backends: ``"reference"`` (PyTorch, any device), ``"numba"`` (CPU
-kernels, :mod:`steps.raster.numba`), ``"cuda"`` (gsplat or the reference on the GPU); ``"auto"``
+kernels, :mod:`steps.raster.numba`), ``"cuda"`` (the reference on the GPU; gsplat on request); ``"auto"``
 picks by device.
 
 Threads: Numba and PyTorch share one OpenMP runtime whose idle threads spin and starve each other

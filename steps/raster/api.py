@@ -77,6 +77,34 @@ def _validate(means: Tensor, log_radii: Tensor, logit_opacities: Tensor, colours
         raise ValueError("image width and height must be positive")
     if settings.near < 0:
         raise ValueError("settings.near must be >= 0")
+    _check_camera_matrices(camera)
+
+
+# Entries of K and of world_to_camera that no backend reads, with the value each one assumes. The
+# projection reads K[0, 0], K[0, 1] (skew), K[0, 2], K[1, 1], K[1, 2] and the top three rows of
+# world_to_camera; any other value there (beyond float noise, UNREAD_TOLERANCE) would be silently
+# ignored, so it is refused instead.
+UNREAD_INTRINSICS = {(1, 0): 0.0, (2, 0): 0.0, (2, 1): 0.0, (2, 2): 1.0}
+UNREAD_EXTRINSICS = {(3, 0): 0.0, (3, 1): 0.0, (3, 2): 0.0, (3, 3): 1.0}
+UNREAD_TOLERANCE = 1e-6  # absolute: the rounding of an inverted pose matrix passes, a real value does not
+
+
+def _check_camera_matrices(camera: Camera) -> None:
+    """Refuse a camera whose matrices hold values the kernels do not read (naming the entry)."""
+    for name, matrix, shape, unread in (("intrinsics", camera.intrinsics, (3, 3), UNREAD_INTRINSICS),
+                                        ("world_to_camera", camera.world_to_camera, (4, 4), UNREAD_EXTRINSICS)):
+        if tuple(matrix.shape[-2:]) != shape or matrix.dim() not in (2, 3):
+            raise ValueError(f"camera.{name} must be {list(shape)} or [B, {shape[0]}, {shape[1]}], got {tuple(matrix.shape)}")
+        m = matrix.detach().reshape(-1, *shape).cpu()
+        for (i, j), expected in unread.items():
+            bad = torch.nonzero(~((m[:, i, j] - expected).abs() <= UNREAD_TOLERANCE)).flatten()
+            if bad.numel():
+                b = int(bad[0])
+                where = f"camera.{name}[{b}][{i}, {j}]" if matrix.dim() == 3 else f"camera.{name}[{i}, {j}]"
+                raise ValueError(
+                    f"{where} is {float(m[b, i, j])!r}, but the rasterizer does not read that entry (it assumes "
+                    f"{expected:g}): it reads K[0, 0], K[0, 1], K[0, 2], K[1, 1], K[1, 2] of the intrinsics and the "
+                    "top three rows of world_to_camera; normalise the matrix (K / K[2, 2]) or use a camera it can draw")
 
 
 def rasterize(

@@ -1,14 +1,17 @@
-"""CUDA compositing: gsplat's tile rasterizer fed with isotropic conics, or the reference on CUDA.
+"""CUDA compositing: the reference on the GPU (the default), or gsplat's tile rasterizer on request.
 
-``RasterSettings.cuda_impl`` picks one: ``"auto"`` uses gsplat when it imports and its CUDA
-extension runs (gsplat 1.5 compiles it just in time on first use, which needs the CUDA toolkit),
-and otherwise the PyTorch reference on the GPU, which gives the exact outputs of the other backends.
+``RasterSettings.cuda_impl`` picks one. ``"auto"`` (the default) and ``"reference"`` run the PyTorch
+reference on the GPU: the same model as the CPU backends (alpha clamped at ``alpha_max``, the
+``cutoff_sigma`` cut-off), so a map fitted on a GPU is the map the CPU would fit, to float rounding.
 
-gsplat receives the splats of :mod:`steps.raster.projection` (the paper's projection, not gsplat's
-EWA projection): conic = (1 / r2d^2, 0, 1 / r2d^2), features = colour, depth, class probabilities,
-tile radius = the cutoff reach. Its kernel differs from ours in two fixed constants: alpha is
-clamped to 0.999 rather than ``alpha_max`` (only pixels where o G > 0.99 differ) and there is no
-per-pixel cutoff at ``cutoff_sigma`` (splats add alpha <= o exp(-cutoff^2 / 2) just outside it
+``"gsplat"`` (opt-in only, never chosen by ``"auto"``) uses gsplat's ``isect_tiles`` /
+``rasterize_to_pixels`` when gsplat imports and its CUDA extension runs (gsplat 1.5 compiles it just
+in time on first use, which needs the CUDA toolkit). It receives the splats of
+:mod:`steps.raster.projection` (the paper's projection, not gsplat's EWA projection): conic =
+(1 / r2d^2, 0, 1 / r2d^2), features = colour, depth, class probabilities, tile radius = the cutoff
+reach. Its kernel renders a different model in two fixed constants that cannot be set from outside:
+alpha is clamped to 0.999 rather than ``alpha_max`` (pixels where o G > 0.99 differ) and there is
+no per-pixel cutoff at ``cutoff_sigma`` (splats add alpha <= o exp(-cutoff^2 / 2) just outside it
 when o exp(-cutoff^2 / 2) >= alpha_min, i.e. o >= 0.35 with the defaults). Its statistics
 (n_pixels, weight_sum) come from a no-grad pass of the reference when asked for.
 """
@@ -48,12 +51,13 @@ def composite_cuda(splats: Splats, width: int, height: int, settings: RasterSett
                    ) -> tuple[Tensor, Tensor, Tensor | None, Tensor | None, str]:
     """Composite on CUDA; returns (features, transmittance, n_pixels, weight_sum, impl name)."""
     impl = settings.cuda_impl
-    if impl == "auto":
-        impl = "gsplat" if gsplat_usable() else "reference"
-    if impl == "reference":
+    if impl in ("auto", "reference"):  # the CPU backends' model (gsplat's differs: module docstring)
         return (*composite_reference(splats, width, height, settings), "cuda-reference")
     if impl != "gsplat":
-        raise ValueError(f"unknown cuda_impl {settings.cuda_impl!r}")
+        raise ValueError(f"unknown cuda_impl {settings.cuda_impl!r} (auto, reference or gsplat)")
+    if not gsplat_usable():
+        raise RuntimeError("cuda_impl 'gsplat' was asked for, but gsplat does not import or its CUDA extension "
+                           "does not run here (use cuda_impl 'auto': the reference on the GPU)")
     image, trans = _composite_gsplat(splats, width, height, settings)
     n_pixels = weight_sum = None
     if settings.with_stats:

@@ -55,7 +55,8 @@ class RasterSettings:
     transmittance_min: float = 1e-4  # a pixel stops when T * (1 - alpha) would fall below this
     min_radius2d: float = 1e-6  # pixels; smaller projected radii (and non-finite ones) are dropped
     with_stats: bool = True  # fill RenderOutput.stats (free on the CPU; an extra pass with gsplat)
-    cuda_impl: CudaImpl = "auto"  # CUDA backend: gsplat if it runs, else the reference on the GPU
+    cuda_impl: CudaImpl = "auto"  # CUDA backend: auto = reference on the GPU (the CPU backends' model);
+    # "gsplat" only on request (alpha clamp 0.999, no 3-sigma cut-off: a different model, cuda.py)
 
 
 @dataclass(frozen=True)
