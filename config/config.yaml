@@ -242,7 +242,7 @@ classifier:                 # the goal-image classifier (docs/classifier.md); tr
     holdout_views_per_object: 16  # views of a held-out object that are scored
     patience: 5             # epochs without a better held-out balanced accuracy before stopping
     seed: 0                 # added to the master seed
-    device: cpu             # cpu | cuda | auto
+    device: cpu             # cpu | cuda | auto (training and classify_goals' predictions)
   augment:                  # per training image, seeded
     crop_scale: [0.55, 1.0] # area share of the random crop
     crop_ratio: [0.8, 1.25] # aspect ratio range of the crop
@@ -273,6 +273,7 @@ matching:                   # goal image vs per-instance renders: match tables a
   candidate_fallback: next_category   # predicted category without instances: none | next_category | all
   top_categories: 3         # candidates: instances of the k most probable categories (1 = the paper: the predicted one; the top1 variant)
   use_classifier: true      # candidates: the predicted category's instances (false: all; the w.o. classifier ablation)
+  device: auto              # DISK + LightGlue: auto (cuda when present) | cpu | cuda
 
 navmap:                     # bird's-eye navigation map from the Semantic Gaussians (docs/navigation.md)
   cell: 0.05                # m, map cell and voxel footprint

@@ -59,6 +59,8 @@ rule classify_goals:
         goal_images="results/{split}/{scene}/goal_images.h5",
     output:
         "results/{split}/{scene}/{variant}/goal_predictions.csv",
+    params:
+        config_json=variant_json("classify_goals"),
     threads: 1
     conda:
         "envs/gaussnav.yaml"
@@ -66,7 +68,7 @@ rule classify_goals:
         "logs/classify_goals/{split}/{scene}/{variant}.log",
     shell:
         "python -m steps.classifier predict --model {input.model} --goal-images {input.goal_images} "
-        "--out {output} --threads {threads} 2> {log}"
+        "--out {output} --threads {threads} --config-json {params.config_json:q} 2> {log}"
 
 
 rule classifier_report:

@@ -396,7 +396,7 @@ properties:
           holdout_views_per_object: {type: integer, minimum: 1, maximum: 100000, default: 16, description: views of each held-out object that are scored}
           patience: {type: integer, minimum: 1, maximum: 1000, default: 5, description: epochs without a better held-out balanced accuracy before training stops (small held-out sets are noisy)}
           seed: {type: integer, minimum: 0, default: 0, description: added to the master seed}
-          device: {enum: [auto, cpu, cuda], default: cpu, description: "cpu keeps runs bit-reproducible across machines; auto = cuda when present"}
+          device: {enum: [auto, cpu, cuda], default: cpu, description: "the classifier's device, for training and for predicting the goal images (classify_goals); cpu keeps runs bit-reproducible across machines; auto = cuda when present"}
       augment:
         type: object
         additionalProperties: false
@@ -486,6 +486,7 @@ properties:
       candidate_fallback: {enum: [none, next_category, all], default: next_category, description: "candidates when the predicted category has no instance: none | the most probable category that has one | all instances"}
       top_categories: {type: integer, minimum: 1, maximum: 6, default: 3, description: "candidates are the instances of the classifier's k most probable categories (1 = the paper: the predicted category only; 3, the default, recovers most of a weak classifier's errors; ignored with use_classifier false)"}
       use_classifier: {type: boolean, default: true, description: "candidates are the instances of the classifier's predicted category (false: every instance, the paper's w.o. classifier)"}
+      device: {enum: [auto, cpu, cuda], default: auto, description: "torch device of DISK and LightGlue (feature stores, match tables, the verifying agent); auto = cuda when present, so a CPU machine's results are unchanged; the first pass and SIFT run on the CPU"}
   navmap:
     type: object
     additionalProperties: false

@@ -19,6 +19,7 @@ from pathlib import Path
 import numpy as np
 
 from ..datasets.goal_images import read_goal_images
+from ..device import resolve_device
 from ..matching.features import Features, make_extractor, resize_to_max_side
 from ..matching.pairs import LightGlueScorer, SiftScorer, fundamental_inliers
 from ..matching.params import MatchingParams
@@ -46,8 +47,10 @@ class GoalVerifier:
         self.matching = matching
         self.seed = seed
         self.extractor_name = matching.extractor or "disk"  # random / oracle matchers: DISK + LightGlue
-        self.extractor = make_extractor(self.extractor_name, matching.features)
-        self.scorer = SiftScorer(matching.sift_ratio) if self.extractor_name == "sift" else LightGlueScorer(matching.lightglue)
+        device = resolve_device(matching.device, "matching.device")
+        self.extractor = make_extractor(self.extractor_name, matching.features, device)
+        self.scorer = SiftScorer(matching.sift_ratio) if self.extractor_name == "sift" \
+            else LightGlueScorer(matching.lightglue, device)
         self.goals = read_goal_images(goal_images)
         self._goal_features: dict[int, Features] = {}
 

@@ -6,13 +6,13 @@
         [--threads N] [--no-progress] [--log FILE]
     python -m steps.classifier predict --model results/classifier/goal_classifier.pt \\
         --goal-images results/val/<SceneID>/goal_images.h5 --out results/val/<SceneID>/<variant>/goal_predictions.csv \\
-        [--threads N] [--log FILE]
+        [--config-json JSON | --configfile YAML...] [--threads N] [--log FILE]
     python -m steps.classifier report --predictions P.csv ... --goal-images G.h5 ... \\
         --out-csv classifier_accuracy.csv --out-png classifier_confusion.png [--title T] [--log FILE]
 
 ``train`` reads the ``seed`` and the ``classifier`` section (less ``classifier.data``, which the views
-generator ``python -m steps.world goal-views`` reads); ``predict`` and ``report`` read no config (the
-model file holds what prediction needs). ``report`` is evaluation only: the true categories come
+generator ``python -m steps.world goal-views`` reads); ``predict`` reads only ``classifier.train.device``
+(the model file holds everything else prediction needs) and ``report`` no config. ``report`` is evaluation only: the true categories come
 from the goal-images files. Exit status 2 on bad inputs or config; nothing is written then.
 """
 
@@ -67,11 +67,17 @@ def _cmd_predict(args: argparse.Namespace) -> None:
     from .predict import load_model, probabilities
     from .report import prediction_table, write_csv
 
+    from ..device import resolve_device
+
     log = setup_logging(args.log)
     _threads(args.threads)
+    device_name = resolve_config(args).get("classifier", {}).get("train", {}).get("device")
+    if device_name is None:
+        raise ParamsError("config key 'classifier.train.device' is missing (the predict step reads only it)")
+    device = resolve_device(device_name, "classifier.train.device")
     classifier = load_model(args.model)
     goals = read_goal_images(args.goal_images)
-    probs = probabilities(classifier.model, goals.images, classifier.input_size)  # [G, C]
+    probs = probabilities(classifier.model.to(device), goals.images, classifier.input_size, device)  # [G, C]
     table = prediction_table(goals.scene, goals.goal_object_id, goals.goal_image_id, probs)
     write_csv(args.out, table)
     log.info("%s: %d goal images classified, predicted %s", goals.scene, len(table),
@@ -117,7 +123,7 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--goal-images", type=Path, required=True)
     p.add_argument("--out", type=Path, required=True, help="goal_predictions.csv to write")
     p.add_argument("--threads", type=int)
-    p.add_argument("--log", type=Path)
+    add_config_arguments(p)
     p.set_defaults(func=_cmd_predict)
     p = sub.add_parser("report", help="evaluation only: accuracy per category against the goal images' categories")
     p.add_argument("--predictions", type=Path, nargs="+", required=True)

@@ -26,7 +26,7 @@ from ..instances import InstancesFileError
 from ..params import ParamsError
 from .feature_store import FeatureFileError
 from .inputs import MatchingInputError
-from .params import MATCHER_EXTRACTOR, feature_params, matching_params
+from .params import MATCHER_EXTRACTOR, feature_params, matching_device, matching_params
 from .run import MatchInputs, MatchOutputs, extract_features, match_scene
 from .weights import WeightsError
 
@@ -76,7 +76,7 @@ def main(argv: list[str] | None = None) -> int:
                 if extractor is None:
                     raise ParamsError(f"--extractor is needed: matcher {matcher!r} names no feature extractor")
             stage_config = {"matching": {"features": config["matching"]["features"]}}
-            extract_features(args.images, args.kind, extractor, params, args.out, stage_config)
+            extract_features(args.images, args.kind, extractor, params, args.out, stage_config, matching_device(config))
         else:
             params = matching_params(config)
             if "seed" not in config:

@@ -50,18 +50,20 @@ class DiskExtractor:
     name = "disk"
     descriptor_dim = 128
 
-    def __init__(self, params: DiskParams):
+    def __init__(self, params: DiskParams, device: str | torch.device = "cpu"):
         self.params = params
-        self.model = load_disk()
+        self.device = torch.device(device)
+        self.model = load_disk().to(self.device)
 
     @torch.inference_mode()
     def __call__(self, rgb: np.ndarray) -> Features:
         h, w = rgb.shape[:2]
         image = torch.from_numpy(np.ascontiguousarray(rgb)).permute(2, 0, 1)[None].float() / 255.0  # [1, 3, H, W]
-        out = self.model(image, n=self.params.max_keypoints, window_size=self.params.window_size,
+        out = self.model(image.to(self.device), n=self.params.max_keypoints, window_size=self.params.window_size,
                          score_threshold=self.params.score_threshold, pad_if_not_divisible=True)[0]
-        return Features(out.keypoints.numpy().astype(np.float32), out.detection_scores.numpy().astype(np.float32),
-                        out.descriptors.numpy().astype(np.float32), (w, h))
+        return Features(out.keypoints.cpu().numpy().astype(np.float32),
+                        out.detection_scores.cpu().numpy().astype(np.float32),
+                        out.descriptors.cpu().numpy().astype(np.float32), (w, h))
 
 
 class SiftExtractor:
@@ -86,9 +88,10 @@ class SiftExtractor:
         return Features(xy, scores, descriptors.astype(np.float32), (w, h))
 
 
-def make_extractor(name: str, params: FeatureParams) -> DiskExtractor | SiftExtractor:
+def make_extractor(name: str, params: FeatureParams, device: str | torch.device = "cpu") -> DiskExtractor | SiftExtractor:
+    """The extractor ``name``; DISK runs on ``device`` (SIFT is OpenCV's, on the CPU)."""
     if name == "disk":
-        return DiskExtractor(params.disk)
+        return DiskExtractor(params.disk, device)
     if name == "sift":
         return SiftExtractor(params.sift)
     raise ValueError(f"unknown feature extractor {name!r} (disk or sift)")

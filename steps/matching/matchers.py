@@ -22,6 +22,7 @@ from torch import Tensor
 
 from .feature_store import FeatureStore
 from .first_pass import first_pass_matches, normalized
+from ..device import resolve_device
 from .pairs import LightGlueScorer, SiftScorer, fundamental_inliers
 from .params import MatchingParams
 from .selection import (
@@ -88,7 +89,8 @@ class FeatureMatcher:
         self.goals = goals
         self.renders = renders
         self.seed = seed
-        self.scorer = LightGlueScorer(params.lightglue) if params.matcher == "disk_lightglue" \
+        self.scorer = LightGlueScorer(params.lightglue, resolve_device(params.device, "matching.device")) \
+            if params.matcher == "disk_lightglue" \
             else SiftScorer(params.sift_ratio)
         self.renders_of: dict[int, list[int]] = {}
         for r, instance in enumerate(np.asarray(render_instances).tolist()):

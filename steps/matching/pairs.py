@@ -23,26 +23,28 @@ from .weights import load_lightglue
 MIN_FUNDAMENTAL_MATCHES = 8  # the 8-point algorithm's minimum
 
 
-def _lightglue_input(features: Features) -> dict:
+def _lightglue_input(features: Features, device: torch.device) -> dict:
     w, h = features.image_size
-    return {"keypoints": torch.from_numpy(np.ascontiguousarray(features.keypoints, np.float32))[None],  # [1, N, 2]
-            "descriptors": torch.from_numpy(np.ascontiguousarray(features.descriptors, np.float32))[None],  # [1, N, D]
-            "image_size": torch.tensor([[w, h]], dtype=torch.float32)}  # [1, 2], (W, H)
+    return {"keypoints": torch.from_numpy(np.ascontiguousarray(features.keypoints, np.float32))[None].to(device),  # [1, N, 2]
+            "descriptors": torch.from_numpy(np.ascontiguousarray(features.descriptors, np.float32))[None].to(device),  # [1, N, D]
+            "image_size": torch.tensor([[w, h]], dtype=torch.float32, device=device)}  # [1, 2], (W, H)
 
 
 class LightGlueScorer:
     name = "disk_lightglue"
 
-    def __init__(self, params: LightGlueParams):
+    def __init__(self, params: LightGlueParams, device: str | torch.device = "cpu"):
         self.params = params
-        self.model = load_lightglue(params.depth_confidence, params.width_confidence, params.filter_threshold)
+        self.device = torch.device(device)
+        self.model = load_lightglue(params.depth_confidence, params.width_confidence, params.filter_threshold).to(self.device)
 
     @torch.inference_mode()
     def __call__(self, features0: Features, features1: Features) -> np.ndarray:
         if len(features0) == 0 or len(features1) == 0:
             return np.zeros((0, 2), np.int64)
-        out = self.model({"image0": _lightglue_input(features0), "image1": _lightglue_input(features1)})
-        return out["matches"][0].numpy().astype(np.int64).reshape(-1, 2)
+        out = self.model({"image0": _lightglue_input(features0, self.device),
+                          "image1": _lightglue_input(features1, self.device)})
+        return out["matches"][0].cpu().numpy().astype(np.int64).reshape(-1, 2)
 
 
 class SiftScorer:

@@ -93,6 +93,7 @@ class MatchingParams:
     candidate_fallback: Literal["none", "next_category", "all"]  # candidates when the predicted category has no instance
     top_categories: int  # candidates: the instances of the k most probable categories (1: the paper's, the predicted one)
     use_classifier: bool  # candidates: the predicted category's instances (True) or every instance (False; the workflow then passes no predictions)
+    device: Literal["auto", "cpu", "cuda"]  # DISK and LightGlue (auto: cuda when present); the first pass and SIFT run on the CPU
 
     @property
     def extractor(self) -> str | None:
@@ -109,6 +110,14 @@ def matching_params(config: dict) -> MatchingParams:
     if "matching" not in config:
         raise ParamsError("config has no 'matching' section (validate the config first: the schema fills it)")
     return build(MatchingParams, config["matching"], "matching")
+
+
+def matching_device(config: dict) -> str:
+    """``matching.device`` of a (validated or job) config, the feature stage's device."""
+    device = config.get("matching", {}).get("device")
+    if device is None:
+        raise ParamsError("config key 'matching.device' is missing (validate the config first: the schema fills it)")
+    return device
 
 
 def feature_params(config: dict) -> FeatureParams:

@@ -21,6 +21,7 @@ import pandas as pd
 from tqdm import tqdm
 
 from ..atomic import atomic_path
+from ..device import resolve_device
 from ..instances import read_instances
 from ..params import as_dict
 from .feature_store import FeatureStore, read_features, write_features
@@ -57,10 +58,11 @@ SELECTION_COLUMNS = ("scene", "episode_id", "goal_index", "goal_image_id", "pred
 # ----------------------------------------------------------------------------- features
 
 def extract_features(images: Path, kind: str, extractor: str, params: FeatureParams, out: Path,
-                     stage_config: dict | None = None) -> dict:
-    """Features of every image of ``images`` (kind ``renders`` or ``goals``) -> ``out``; returns a summary."""
+                     stage_config: dict | None = None, device: str = "cpu") -> dict:
+    """Features of every image of ``images`` (kind ``renders`` or ``goals``) -> ``out``; returns a summary.
+    ``device`` is ``matching.device``'s value (DISK runs there)."""
     max_side = params.render_max_side if kind == "renders" else params.goal_max_side
-    model = make_extractor(extractor, params)
+    model = make_extractor(extractor, params, resolve_device(device, "matching.device"))
     features, sizes, seconds = [], [], []
     with image_stack(images, kind) as stack:
         for index in tqdm(range(len(stack)), desc=f"{extractor} features of {kind}", unit="image"):
