@@ -22,6 +22,21 @@ cfg.validate(config, source="Snakemake config")
 configure_threads_env()
 
 
+# Light aggregation and bookkeeping rules run in the Snakemake process itself, also under a cluster
+# executor (config/profiles/slurm): a batch job each would cost more than their work.
+localrules:
+    all,
+    world,
+    world_index,
+    world_dataset_config,
+    metrics,
+    variant_metrics,
+    tables,
+    scene_quality,
+    classifier_report,
+    report,
+
+
 include: "rules/common.smk"
 include: "rules/world.smk"
 include: "rules/explore.smk"

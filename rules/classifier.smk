@@ -18,6 +18,9 @@ rule classifier_views:
         split=CLASSIFIER_SPLIT,
         index=lambda wildcards: cfg.scene_index(config, CLASSIFIER_SPLIT, wildcards.scene),
         scene_dir=lambda wildcards, input: os.path.dirname(input.glb),
+    resources:
+        mem_mb=attempt_mem_mb(3000),
+        runtime=60,
     conda:
         "envs/gaussnav.yaml"
     log:
@@ -41,7 +44,8 @@ rule train_classifier:
         config_json=variant_json("train_classifier"),
     threads: 2
     resources:
-        mem_mb=4000,
+        mem_mb=attempt_mem_mb(4000),
+        runtime=120,
     conda:
         "envs/gaussnav.yaml"
     log:
@@ -62,6 +66,9 @@ rule classify_goals:
     params:
         config_json=variant_json("classify_goals"),
     threads: 1
+    resources:
+        mem_mb=attempt_mem_mb(2000),
+        runtime=15,
     conda:
         "envs/gaussnav.yaml"
     log:

@@ -282,3 +282,57 @@ def get_final_targets(wildcards):
         targets += [f"results/{EVAL_SPLIT}/{cfg.BASE_VARIANT}/classifier_accuracy.csv", f"results/{EVAL_SPLIT}/metrics.csv",
                     f"results/{EVAL_SPLIT}/tables/scene_quality.csv"]
     return targets
+
+
+# ----------------------------------------------------------------------------- resources
+# Rules declare portable resources only (threads, mem_mb, runtime in minutes, gpu); partitions and
+# accounts belong to a profile (config/profiles/). Memory scales with the attempt, so a job retried
+# after running out of memory (the SLURM profile's `retries`) asks for 2x, then 3x.
+
+
+def attempt_mem_mb(base):
+    """``mem_mb`` of a rule: ``base`` MB at the first attempt, ``base * attempt`` at later ones."""
+    return lambda wildcards, attempt: base * attempt
+
+
+# The config key of each stage's torch device (steps/device.py: auto | cpu | cuda).
+STAGE_DEVICES = {
+    "mapping": "mapping.device",
+    "render_instances": "renders.device",
+    "render_features": "matching.device",
+    "goal_features": "matching.device",
+    "match_goals": "matching.device",
+    "navigate": "matching.device",
+}
+SIMULATOR_STAGES = ("explore", "goal_images", "navigate")  # habitat-sim renders these on the GPU
+
+
+def _config_value(c, dotted):
+    for part in dotted.split("."):
+        c = c[part]
+    return c
+
+
+def stage_uses_gpu(stage, variant=cfg.BASE_VARIANT):
+    """Whether a job of ``stage`` (in ``variant``) may run on CUDA: habitat-sim renders, or a torch part
+    whose device is auto or cuda (DISK only for the disk matchers, LightGlue only for disk_lightglue,
+    the verifying agent only when verification is on)."""
+    c = cfg.variant_config(config, variant)
+    if not BUILTIN and (stage in SIMULATOR_STAGES or (stage == "render_instances" and c["renders"]["gt_renders"])):
+        return True
+    key = STAGE_DEVICES.get(stage)
+    if key is None or _config_value(c, key) == "cpu":
+        return False
+    matcher = c["matching"]["matcher"]
+    if stage in ("render_features", "goal_features"):
+        return matcher == "disk_lightglue"
+    if stage == "match_goals":
+        return matcher == "disk_lightglue"
+    if stage == "navigate":
+        return c["navigation"]["verify"]["enabled"] and matcher == "disk_lightglue"
+    return True
+
+
+def gpu_count(stage):
+    """The ``gpu`` resource of a stage's jobs (a function of the job's ``{variant}`` wildcard)."""
+    return lambda wildcards: int(stage_uses_gpu(stage, getattr(wildcards, "variant", cfg.BASE_VARIANT)))

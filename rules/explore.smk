@@ -12,6 +12,10 @@ rule explore:
     params:
         config_json=job_json("explore"),
         scene_dir=explore_scene_dir,
+    resources:
+        mem_mb=attempt_mem_mb(4000),
+        runtime=120,
+        gpu=gpu_count("explore"),
     conda:
         "envs/gaussnav.yaml"
     log:
@@ -33,6 +37,9 @@ rule explore_coverage:
         "results/{split}/{scene}/exploration_coverage.json",
     params:
         config_json=job_json("explore_coverage"),
+    resources:
+        mem_mb=attempt_mem_mb(3000),
+        runtime=30,
     conda:
         "envs/gaussnav.yaml"
     log:

@@ -10,6 +10,10 @@ rule goal_images:
     params:
         config_json=job_json("goal_images"),
         scene_dir=explore_scene_dir,
+    resources:
+        mem_mb=attempt_mem_mb(3000),
+        runtime=30,
+        gpu=gpu_count("goal_images"),
     conda:
         "envs/gaussnav.yaml"
     log:

@@ -17,6 +17,9 @@ rule ground_goals:
         candidates="results/{split}/{scene}/{variant}/goal_candidates.csv",
     params:
         config_json=variant_json("ground_goals"),
+    resources:
+        mem_mb=attempt_mem_mb(2000),
+        runtime=15,
     conda:
         "envs/gaussnav.yaml"
     log:

@@ -15,7 +15,8 @@ rule instances:
     params:
         config_json=variant_json("instances"),
     resources:
-        mem_mb=3000,
+        mem_mb=attempt_mem_mb(3000),
+        runtime=30,
     conda:
         "envs/gaussnav.yaml"
     log:

@@ -16,7 +16,9 @@ rule mapping:
         config_json=variant_json("mapping"),
     threads: 2
     resources:
-        mem_mb=6000,
+        mem_mb=attempt_mem_mb(6000),
+        runtime=120,
+        gpu=gpu_count("mapping"),
     conda:
         "envs/gaussnav.yaml"
     log:

@@ -12,6 +12,10 @@ rule render_features:
     params:
         config_json=variant_json("render_features"),
     threads: 2
+    resources:
+        mem_mb=attempt_mem_mb(3000),
+        runtime=60,
+        gpu=gpu_count("render_features"),
     conda:
         "envs/gaussnav.yaml"
     log:
@@ -31,6 +35,10 @@ rule goal_features:
     params:
         config_json=variant_json("goal_features"),
     threads: 2
+    resources:
+        mem_mb=attempt_mem_mb(3000),
+        runtime=30,
+        gpu=gpu_count("goal_features"),
     conda:
         "envs/gaussnav.yaml"
     log:
@@ -54,6 +62,10 @@ rule match_goals:
         config_json=variant_json("match_goals"),
         optional=match_optional_args,
     threads: 2
+    resources:
+        mem_mb=attempt_mem_mb(3000),
+        runtime=60,
+        gpu=gpu_count("match_goals"),
     conda:
         "envs/gaussnav.yaml"
     log:

@@ -13,7 +13,8 @@ rule navmap:
     params:
         config_json=variant_json("navmap"),
     resources:
-        mem_mb=3000,
+        mem_mb=attempt_mem_mb(3000),
+        runtime=30,
     conda:
         "envs/gaussnav.yaml"
     log:
@@ -36,6 +37,10 @@ rule navigate:
         config_json=variant_json("navigate"),
         episodes_root=EPISODES,
         scene_dir=explore_scene_dir,
+    resources:
+        mem_mb=attempt_mem_mb(3000),
+        runtime=120,
+        gpu=gpu_count("navigate"),
     conda:
         "envs/gaussnav.yaml"
     log:

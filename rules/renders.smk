@@ -14,7 +14,9 @@ rule render_instances:
         gt_args=render_gt_args,
     threads: 2
     resources:
-        mem_mb=4000,
+        mem_mb=attempt_mem_mb(4000),
+        runtime=60,
+        gpu=gpu_count("render_instances"),
     conda:
         "envs/gaussnav.yaml"
     log:

@@ -14,6 +14,9 @@ rule world_scene:
         config_json=job_json("world_scene"),
         index=scene_index,
         out_dir=lambda wildcards, output: os.path.dirname(output.glb),
+    resources:
+        mem_mb=attempt_mem_mb(2000),
+        runtime=30,
     conda:
         "envs/gaussnav.yaml"
     log:
@@ -39,6 +42,9 @@ rule world_episodes:
         index=scene_index,
         episodes=episodes_per_scene,
         scene_dir=lambda wildcards, input: os.path.dirname(input.glb),
+    resources:
+        mem_mb=attempt_mem_mb(3000),
+        runtime=90,
     conda:
         "envs/gaussnav.yaml"
     log:
