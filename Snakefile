@@ -29,6 +29,8 @@ localrules:
     world,
     world_index,
     world_dataset_config,
+    floor_episodes,
+    episodes_index,
     metrics,
     variant_metrics,
     tables,
@@ -39,6 +41,7 @@ localrules:
 
 include: "rules/common.smk"
 include: "rules/world.smk"
+include: "rules/episodes.smk"
 include: "rules/explore.smk"
 include: "rules/mapping.smk"
 include: "rules/instances.smk"

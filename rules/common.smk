@@ -1,27 +1,64 @@
 # Input functions and target lists. Everything that computes lives in steps/; where a stage's
 # artifacts live and which config keys its jobs read come from the stage graph (steps/stages.py).
+import functools
 import json
 import shlex
 
 from steps import config as cfg
 from steps import stages
+from steps.datasets import floors
 
 
 wildcard_constraints:
     split="[a-z][a-z0-9_]*",
-    scene="[A-Za-z0-9]{11}",
+    scene="[A-Za-z0-9]{11}(_f[0-9]+)?",  # a SceneID, or one floor of a dataset scene
     variant="[a-z][a-z0-9_]*",
 
 
 WORLD = "results/world"
 SCENES = f"{WORLD}/scene_datasets/{config['world']['scene_dataset']}"
-EPISODES = f"{WORLD}/episodes"
+WORLD_EPISODES = f"{WORLD}/episodes"  # the synthetic world's episodes (world_episodes, world_index)
 FIGURES = f"{WORLD}/figures"
 BUILTIN = config["simulator"]["backend"] == "builtin"
 EVAL_SPLIT = "val"
+# A habitat IIN dataset folder (config/hm3d.yaml): its splits' scenes are split into floors under
+# DATASET_EPISODES (rule floor_episodes), and those files are the episodes every stage reads.
+DATASET = config["dataset"]["episodes_dir"]
+DATASET_SPLITS = tuple(config["dataset"]["splits"]) if DATASET else ()
+DATASET_EPISODES = "results/episodes"
+EPISODES = DATASET_EPISODES if DATASET else WORLD_EPISODES  # the evaluated episodes
+
+
+def dataset_split_dir(split):
+    return os.path.join(DATASET, split)
+
+
+@functools.lru_cache(maxsize=None)
+def dataset_units(split):
+    """``{unit: SceneID}`` of a dataset split: each scene's floors (steps/datasets/floors.py), read from
+    the dataset's content files when the workflow is parsed (they are inputs, made by no rule)."""
+    content = os.path.join(dataset_split_dir(split), "content")
+    if not os.path.isdir(content):
+        raise ValueError(f"config key 'dataset.episodes_dir': {content} does not exist (split '{split}' of "
+                         f"dataset.splits; docs/habitat.md lists the downloads)")
+    units = {}
+    for name in sorted(os.listdir(content)):
+        if name.endswith(".json.gz"):
+            for unit in floors.scene_units(os.path.join(content, name), config["dataset"]["floor_gap"]):
+                units[unit] = floors.scene_of_unit(unit)
+    if not units:
+        raise ValueError(f"config key 'dataset.episodes_dir': {content} holds no <SceneID>.json.gz files")
+    return units
 
 
 def scene_names(split):
+    """The units of a split: a dataset split's floors, or the synthetic world's scenes."""
+    if split in DATASET_SPLITS:
+        return list(dataset_units(split))
+    return cfg.scene_names(config, split)
+
+
+def world_scene_names(split):
     return cfg.scene_names(config, split)
 
 
@@ -48,7 +85,21 @@ def scene_file(split, scene, suffix):
 
 
 def get_split_episode_files(wildcards):
-    return expand(f"{EPISODES}/{{split}}/content/{{scene}}.json.gz", split=wildcards.split, scene=scene_names(wildcards.split))
+    return expand(f"{WORLD_EPISODES}/{{split}}/content/{{scene}}.json.gz", split=wildcards.split,
+                  scene=world_scene_names(wildcards.split))
+
+
+def get_dataset_episode_files(wildcards):
+    return expand(f"{DATASET_EPISODES}/{{split}}/content/{{unit}}.json.gz", split=wildcards.split,
+                  unit=scene_names(wildcards.split))
+
+
+def get_floor_source(wildcards):
+    """The dataset content file a floor unit is cut from."""
+    units = dataset_units(wildcards.split)
+    if wildcards.scene not in units:
+        raise ValueError(f"{wildcards.scene} is not a floor of dataset split '{wildcards.split}' (known: {sorted(units)})")
+    return os.path.join(dataset_split_dir(wildcards.split), "content", f"{units[wildcards.scene]}.json.gz")
 
 
 def get_explore_inputs(wildcards):
@@ -217,17 +268,17 @@ def reference_episodes(reference):
 def world_stats_rows():
     """``world_stats``'s ``--row`` specs: the configured real datasets, then each of our splits with its scene files."""
     rows = [f"{r['label']}={reference_episodes(r)}:{r['split']}" for r in config["world"]["stats"]["reference"]]
-    rows += [f"our {split}={EPISODES}:{split}:{SCENES}" for split in config["world"]["splits"]]
+    rows += [f"our {split}={WORLD_EPISODES}:{split}:{SCENES}" for split in config["world"]["splits"]]
     return " ".join(f"--row {shlex.quote(row)}" for row in rows)
 
 
 def get_world_stats_inputs(wildcards):
     reference = [f"{reference_episodes(r)}/{r['split']}/{r['split']}.json.gz" for r in config["world"]["stats"]["reference"]]
-    ours = [f"{EPISODES}/{split}/{split}.json.gz" for split in config["world"]["splits"]]
+    ours = [f"{WORLD_EPISODES}/{split}/{split}.json.gz" for split in config["world"]["splits"]]
     scenes = [
         scene_file(split, scene, suffix)
         for split in config["world"]["splits"]
-        for scene in scene_names(split)
+        for scene in world_scene_names(split)
         for suffix in (".scene.json", ".glb")
     ]
     return reference + ours + scenes
@@ -244,9 +295,9 @@ def get_scene_quality_inputs(wildcards):
 
 def world_targets(split):
     dataset_config = f"{SCENES}/{config['world']['scene_dataset']}.scene_dataset_config.json"
-    return [f"{EPISODES}/{split}/{split}.json.gz", dataset_config] + WORLD_STATS + expand(
+    return [f"{WORLD_EPISODES}/{split}/{split}.json.gz", dataset_config] + WORLD_STATS + expand(
         [f"{FIGURES}/{split}/{{scene}}.topdown.png", f"{FIGURES}/{split}/{{scene}}.goals.png"],
-        scene=scene_names(split),
+        scene=world_scene_names(split),
     )
 
 
@@ -276,7 +327,7 @@ def get_final_targets(wildcards):
     exploration, maps (with their per-scene quality table), instances and classifier report, and ``results/val/metrics.csv`` (the default
     variant). The variants' metrics and the tables are the ``tables`` target."""
     targets = [t for split in config["world"]["splits"] for t in world_targets(split)] if BUILTIN else []
-    if EVAL_SPLIT in config["world"]["splits"]:
+    if EVAL_SPLIT in config["world"]["splits"] or EVAL_SPLIT in DATASET_SPLITS:
         targets += explore_targets(EVAL_SPLIT)
         targets += mapping_targets(EVAL_SPLIT) + instances_targets(EVAL_SPLIT)
         targets += [f"results/{EVAL_SPLIT}/{cfg.BASE_VARIANT}/classifier_accuracy.csv", f"results/{EVAL_SPLIT}/metrics.csv",

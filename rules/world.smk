@@ -34,7 +34,7 @@ rule world_episodes:
         navgrid=rules.world_scene.output.navgrid,
         metadata=rules.world_scene.output.metadata,
     output:
-        content=f"{EPISODES}/{{split}}/content/{{scene}}.json.gz",
+        content=f"{WORLD_EPISODES}/{{split}}/content/{{scene}}.json.gz",
         topdown=report(f"{FIGURES}/{{split}}/{{scene}}.topdown.png", category="World", subcategory="{split}"),
         goals=report(f"{FIGURES}/{{split}}/{{scene}}.goals.png", category="World", subcategory="{split}"),
     params:
@@ -61,7 +61,7 @@ rule world_index:
     input:
         get_split_episode_files,
     output:
-        f"{EPISODES}/{{split}}/{{split}}.json.gz",
+        f"{WORLD_EPISODES}/{{split}}/{{split}}.json.gz",
     conda:
         "envs/gaussnav.yaml"
     log:

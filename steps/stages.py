@@ -41,6 +41,8 @@ STAGES: dict[str, Stage] = {s.name: s for s in (
     Stage("world_index", (), ("world_episodes",), shared=True),
     Stage("world_dataset_config", (), shared=True),
     Stage("world_stats", (), ("world_index",), shared=True),
+    Stage("floor_episodes", ("dataset.floor_gap",), shared=True),
+    Stage("episodes_index", (), ("floor_episodes",), shared=True),
     Stage("explore", ("agent", "simulator", "explore"), ("world_episodes",), shared=True),
     Stage("explore_coverage", ("simulator.sensor",), ("explore",), shared=True),
     Stage("mapping", ("seed", "mapping"), ("explore",)),

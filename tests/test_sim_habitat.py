@@ -438,3 +438,18 @@ def test_real_oracle_reaches_the_goal(real_sim):
     if not math.isfinite(d0):
         pytest.skip("random start and goal are on different islands")
     assert run_episode(real_sim, OracleAgent(real_sim), e).metrics.success == 1.0
+
+
+def test_a_wider_depth_camera_is_aligned_to_the_rgb_camera(fake_habitat):
+    """IIN v3's depth camera (HFOV 58 against RGB 42): its spec gets its own HFOV, and the observation's
+    depth is the raw depth resampled onto the RGB camera (steps.sim.habitat.align_depth)."""
+    from steps.sim.habitat import HabitatSimulator, align_depth
+
+    wide = replace(PARAMS, sensor=replace(PARAMS.sensor, depth_hfov=58.0))
+    sim = HabitatSimulator(wide, "s.glb")
+    specs = {s.uuid: s for s in sim.sim.config.agents[0].sensor_specifications}
+    assert (specs["rgb"].hfov, specs["depth"].hfov, specs["semantic"].hfov) == (42.0, 58.0, 42.0)
+    plain = HabitatSimulator(PARAMS, "s.glb").reset(_episode())  # the fake renders the same raw depth
+    obs = sim.reset(_episode())
+    np.testing.assert_array_equal(obs.depth, align_depth(plain.depth, 58.0, 42.0))
+    assert obs.depth.shape == (640, 480) and not np.array_equal(obs.depth, plain.depth)

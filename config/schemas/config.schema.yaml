@@ -131,6 +131,15 @@ properties:
           width: {type: integer, minimum: 8, maximum: 4096, default: 480}
           height: {type: integer, minimum: 8, maximum: 4096, default: 640}
           hfov: {type: number, exclusiveMinimum: 0, exclusiveMaximum: 180, default: 42.0}
+          depth_hfov:
+            type: number
+            exclusiveMinimum: 0
+            exclusiveMaximum: 180
+            description: >-
+              deg, habitat_sim only: the depth camera's own HFOV where it differs from `hfov` (the IIN v3
+              benchmark's 58); its image is resampled onto the RGB camera (steps.sim.habitat.align_depth)
+              before anything reads it. Absent (no default, so that the embedded default's job configs are
+              unchanged) = `hfov`: aligned RGB-D.
           min_depth: {type: number, minimum: 0, default: 0.5}
           max_depth: {type: number, exclusiveMinimum: 0, default: 5.0}
       habitat:
@@ -559,6 +568,18 @@ properties:
           without: {type: string, default: ""}
       instances: {type: array, items: {type: string}, default: [default], description: map variants of the instance-count table}
       labels: {type: object, additionalProperties: {type: string}, default: {}, description: "variant -> its row label (default: the variant's name)"}
+  dataset:
+    type: object
+    additionalProperties: false
+    default: {}
+    description: >-
+      Where the evaluated splits' IIN episodes come from: the synthetic world's (results/world/episodes, the
+      embedded default) or a habitat IIN dataset folder (config/hm3d.yaml). Read by the workflow and its
+      floor_episodes stage only, so the stages' job configs do not hold it.
+    properties:
+      episodes_dir: {type: string, default: "", description: "\"\" = the synthetic world; else a habitat dataset folder holding <split>/<split>.json.gz and <split>/content/<SceneID>.json.gz (e.g. data/datasets/instance_imagenav/hm3d/v3), relative to the working directory"}
+      splits: {type: array, items: {type: string, pattern: "^[a-z][a-z0-9_]*$"}, default: [val], description: "splits read from episodes_dir (the others, such as the classifier's train split, stay synthetic)"}
+      floor_gap: {type: number, exclusiveMinimum: 0, default: 1.0, description: "m; a scene's episodes whose start heights are more than this apart are on different floors: each floor is its own unit (<SceneID>_f<k>, k from the lowest) with its own exploration and map, as the public GaussNav code stores observations per floor; a one-floor scene keeps its SceneID"}
   variants:
     type: object
     default: {}
@@ -569,4 +590,4 @@ properties:
         Overrides of the sections above (deep-merged over the base config). The world, the
         simulator and the exploration record are shared by all variants, so a variant may not
         override `world`, `seed`, `agent`, `simulator`, `explore` or `tables`.
-      propertyNames: {not: {enum: [world, seed, agent, simulator, explore, variants, tables]}}
+      propertyNames: {not: {enum: [world, seed, agent, simulator, explore, variants, tables, dataset]}}

@@ -79,6 +79,12 @@ def main(argv: list[str] | None = None) -> int:
         if missing:
             raise ValueError(f"scene(s) {missing} have no episodes in {args.episodes_root}/{args.split}")
         episodes = [e for n in names for e in scenes[n].episodes[: args.limit]]
+        # A name is a content file's: a SceneID, or one floor of a dataset scene (<SceneID>_f<k>,
+        # steps/datasets/floors.py) whose episodes still name their SceneID.
+        unit_of = {id(e): n for n in names for e in scenes[n].episodes[: args.limit]}
+        shared = sorted({e.scene_name for e in episodes if sum(1 for n in names if n.split("_f")[0] == e.scene_name) > 1})
+        if shared and args.agent != "oracle":
+            raise ValueError(f"scene(s) {shared}: several floors in one call; run one floor per call (--scene <SceneID>_f<k>)")
         templates = {"navmap": args.navmap, "goals": args.goals, "goal_candidates": args.goal_candidates,
                      "goal_images": args.goal_images}
         needed = ARTIFACTS[args.agent]
@@ -98,7 +104,7 @@ def main(argv: list[str] | None = None) -> int:
         agents: list = []
 
         def open_scene(episode):
-            current["scene"] = episode.scene_name
+            current["scene"] = unit_of[id(episode)]
             return open_simulator(params, episode, args.scene_dir)
 
         def scene_agent(sim):

@@ -73,7 +73,10 @@ def make_configuration(hs: ModuleType, params: SimulatorParams, scene_path: str,
         spec.sensor_subtype = hs.SensorSubType.PINHOLE
         spec.resolution = [s.height, s.width]  # habitat: [H, W]
         spec.position = [0.0, params.sensor_height, 0.0]
-        spec.hfov = s.hfov
+        # The depth camera may have its own HFOV (IIN v3: 58 deg against RGB 42); it shares the RGB
+        # camera's position, orientation and resolution, and its image is resampled onto the RGB camera
+        # (align_depth) in observations(), so every stage sees aligned RGB-D.
+        spec.hfov = s.depth_hfov if kind == "DEPTH" and s.depth_hfov is not None else s.hfov
         specs.append(spec)
     agent_cfg = hs.agent.AgentConfiguration()
     agent_cfg.height = params.agent_height
@@ -85,6 +88,23 @@ def make_configuration(hs: ModuleType, params: SimulatorParams, scene_path: str,
                              ("turn_right", params.turn_angle))
     }
     return hs.Configuration(sim_cfg, [agent_cfg])
+
+
+def align_depth(depth: np.ndarray, depth_hfov: float, rgb_hfov: float) -> np.ndarray:
+    """Planar depth [H, W] of a pinhole camera with HFOV ``depth_hfov`` -> the same image as seen by the
+    RGB camera (HFOV ``rgb_hfov``) at the same pose and resolution (square pixels, centred principal
+    points): each RGB pixel centre's ray is looked up in the depth image, nearest pixel (no blending
+    across depth edges). Planar depth (camera z) is the same for both cameras, so values are copied.
+    RGB pixels outside the depth camera's view (only when it is the narrower one) get 0 (invalid)."""
+    h, w = depth.shape
+    f_rgb = 0.5 * w / math.tan(math.radians(rgb_hfov) / 2)
+    f_depth = 0.5 * w / math.tan(math.radians(depth_hfov) / 2)
+    scale = f_depth / f_rgb
+    cols = np.floor((np.arange(w) + 0.5 - 0.5 * w) * scale + 0.5 * w).astype(np.int64)  # depth pixel holding the ray
+    rows = np.floor((np.arange(h) + 0.5 - 0.5 * h) * scale + 0.5 * h).astype(np.int64)
+    inside = (rows[:, None] >= 0) & (rows[:, None] < h) & (cols[None, :] >= 0) & (cols[None, :] < w)
+    out = depth[np.clip(rows, 0, h - 1)[:, None], np.clip(cols, 0, w - 1)[None, :]]
+    return np.where(inside, out, 0.0).astype(depth.dtype)
 
 
 def _aabb(aabb) -> tuple[np.ndarray, np.ndarray]:
@@ -261,5 +281,7 @@ class HabitatSimulator:
             s = self.params.sensor
             rgb = np.ascontiguousarray(np.asarray(raw[RGB_UUID])[..., :3], np.uint8)
             depth = np.clip(np.asarray(raw[DEPTH_UUID], np.float32).reshape(s.height, s.width), s.min_depth, s.max_depth)
+            if s.depth_hfov is not None and s.depth_hfov != s.hfov:
+                depth = align_depth(depth, s.depth_hfov, s.hfov)
             semantic = np.asarray(raw[SEMANTIC_UUID]).astype(np.int32)
         return Observation(rgb, depth, semantic, c2w, state, collided, self._steps, self._goal_image)

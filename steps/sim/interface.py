@@ -61,6 +61,10 @@ class SensorParams:
     hfov: float  # degrees, horizontal field of view
     min_depth: float  # metres; depth is clipped to [min_depth, max_depth] as habitat-lab does
     max_depth: float  # metres
+    # degrees, habitat_sim only: the depth camera's own HFOV (IIN v3: 58), resampled onto the RGB camera;
+    # None (the key absent) = hfov. The one parameter with a default here: the schema gives it none, so
+    # that the embedded default's job configs, which never hold it, stay unchanged.
+    depth_hfov: float | None = None
 
 
 @dataclass(frozen=True)
