@@ -22,8 +22,26 @@ cfg.validate(config, source="Snakemake config")
 configure_threads_env()
 
 
+# Light aggregation and bookkeeping rules run in the Snakemake process itself, also under a cluster
+# executor (config/profiles/slurm): a batch job each would cost more than their work.
+localrules:
+    all,
+    world,
+    world_index,
+    world_dataset_config,
+    floor_episodes,
+    episodes_index,
+    metrics,
+    variant_metrics,
+    tables,
+    scene_quality,
+    classifier_report,
+    report,
+
+
 include: "rules/common.smk"
 include: "rules/world.smk"
+include: "rules/episodes.smk"
 include: "rules/explore.smk"
 include: "rules/mapping.smk"
 include: "rules/instances.smk"

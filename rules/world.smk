@@ -14,6 +14,9 @@ rule world_scene:
         config_json=job_json("world_scene"),
         index=scene_index,
         out_dir=lambda wildcards, output: os.path.dirname(output.glb),
+    resources:
+        mem_mb=attempt_mem_mb(2000),
+        runtime=30,
     conda:
         "envs/gaussnav.yaml"
     log:
@@ -31,7 +34,7 @@ rule world_episodes:
         navgrid=rules.world_scene.output.navgrid,
         metadata=rules.world_scene.output.metadata,
     output:
-        content=f"{EPISODES}/{{split}}/content/{{scene}}.json.gz",
+        content=f"{WORLD_EPISODES}/{{split}}/content/{{scene}}.json.gz",
         topdown=report(f"{FIGURES}/{{split}}/{{scene}}.topdown.png", category="World", subcategory="{split}"),
         goals=report(f"{FIGURES}/{{split}}/{{scene}}.goals.png", category="World", subcategory="{split}"),
     params:
@@ -39,6 +42,9 @@ rule world_episodes:
         index=scene_index,
         episodes=episodes_per_scene,
         scene_dir=lambda wildcards, input: os.path.dirname(input.glb),
+    resources:
+        mem_mb=attempt_mem_mb(3000),
+        runtime=90,
     conda:
         "envs/gaussnav.yaml"
     log:
@@ -55,7 +61,7 @@ rule world_index:
     input:
         get_split_episode_files,
     output:
-        f"{EPISODES}/{{split}}/{{split}}.json.gz",
+        f"{WORLD_EPISODES}/{{split}}/{{split}}.json.gz",
     conda:
         "envs/gaussnav.yaml"
     log:
