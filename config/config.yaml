@@ -7,7 +7,7 @@ world:
   scene_dataset: synthetic_v1
   splits:
     train:                  # goal images for training the goal classifier
-      scenes: 6
+      scenes: 18              # objects for the classifier (earlier world: 18 scenes 0.79 val accuracy, 6 scenes 0.66)
       episodes_per_scene: 30
     val:                    # the evaluation split
       scenes: 3
