@@ -22,8 +22,10 @@ Failures handled:
 - tight spots: where the obstacle map dilated by the agent radius and ``obstacle_margin`` leaves no
   frontier reachable, planning tries the agent radius alone, then ``TIGHT_CLEARANCE`` of it (the
   map's obstacle cells are coarser than the gaps the agent fits through), for any frontier when
-  the agent is in a pocket (under ``TRAPPED_M2`` reachable) and else only for frontiers of
-  ``LARGE_FRONTIER_CELLS`` or more; the cells the agent's centre has passed always count as
+  the agent is in a pocket (under ``TRAPPED_M2`` reachable) and else, at the agent radius, only
+  for frontiers of ``DOOR_FRONTIER_CELLS`` or more (a doorway's width, not a sliver of floor behind
+  furniture); exploration ends only when no frontier is reachable even at the tightest clearance
+  (a room behind a gap the map narrowed is not given up while the agent may fit); the cells the agent's centre has passed always count as
   traversable, and a heading that bumped without moving at a cell is not taken there again.
 """
 
@@ -46,7 +48,7 @@ ESCAPE_BACK = 0.75  # metres of its own path the agent backs out along when stuc
 ESCAPE_STEPS = 24  # actions an escape may take
 TIGHT_CLEARANCE = 0.5  # share of the agent radius the last planning attempt keeps from mapped obstacles
 TRAPPED_M2 = 6.0  # the agent counts as in a pocket when less floor than this is reachable at its radius
-LARGE_FRONTIER_CELLS = 30  # out of a pocket, the tighter plans go only to frontiers at least this long
+DOOR_FRONTIER_CELLS = 10  # out of a pocket, a plan at the agent radius goes only to frontiers at least this long (0.5 m: a doorway)
 COMFORT = 0.15  # metres beyond the agent radius within which paths to a frontier slow down near obstacles
 MIN_SPEED = 0.25  # the slowest share of speed there (right at an obstacle)
 LOOP_STEPS = 40  # steps of the loop test's window (a spin in place takes 12 at 30 degrees a turn)
@@ -181,7 +183,8 @@ class FrontierExplorer:
                 if level == 1:
                     trapped = self._reachable_area(traversible, local_agent) < TRAPPED_M2
                 goal = self._choose_goal(traversible, local_agent, window, offset,
-                                         None if level == 0 or trapped else LARGE_FRONTIER_CELLS)
+                                         None if level == 0 or trapped else
+                                         (DOOR_FRONTIER_CELLS if level == 1 else None))
                 if goal is None:
                     continue
                 goal_mask = np.zeros(traversible.shape, bool)
