@@ -246,6 +246,8 @@ classifier:                 # the goal-image classifier (docs/classifier.md); tr
     patience: 5             # epochs without a better held-out balanced accuracy before stopping
     seed: 0                 # added to the master seed
     device: cpu             # cpu | cuda | auto (training and classify_goals' predictions)
+  predict:
+    prior: objects          # objects: output x the training objects' category shares (the goal prior; training is class-balanced) | uniform
   augment:                  # per training image, seeded
     crop_scale: [0.55, 1.0] # area share of the random crop
     crop_ratio: [0.8, 1.25] # aspect ratio range of the crop
@@ -315,7 +317,7 @@ navigation:                 # the GaussNav agent (docs/navigation.md)
 tables:                     # which variants fill which of the paper's tables (results/<split>/tables/)
   reference: default        # rows are compared (paired, same episodes) with this variant
   main: [default, gt_match, gt_goal]
-  ablations: [default, no_classifier, top1, no_match, no_nvs, sift, gt_match, gt_goal, noisy_seg, verify]
+  ablations: [default, no_classifier, top1, uniform_prior, no_match, no_nvs, sift, gt_match, gt_goal, noisy_seg, verify]
   error_analysis: [default, gt_match, gt_goal]
   nvs: [no_nvs, gt_nvs_1, nvs_h3, nvs_h5, default, nvs_v5, gt_nvs_h3, gt_nvs_h5, gt_nvs_v3, gt_nvs_v5]
   classifier: {with: default, without: no_classifier}
@@ -331,6 +333,7 @@ tables:                     # which variants fill which of the paper's tables (r
     noisy_seg: GaussNav, noisy segmentation
     verify: GaussNav + verification on arrival
     top1: GaussNav, predicted category only
+    uniform_prior: GaussNav, classifier without the goal prior
     gt_nvs_1: GT original n_v=1
     nvs_h3: horizontal n_v=3
     nvs_h5: horizontal n_v=5
@@ -350,6 +353,7 @@ variants:                   # the paper's ablations: name -> overrides (README, 
   gt_goal: {grounding: {source: oracle_goal}}              # the true object's box ("perfect goal localization")
   verify: {navigation: {verify: {enabled: true}}}          # beyond the paper: verify on arrival, fall back to the next-ranked candidate
   top1: {matching: {top_categories: 1}}                    # candidates of the predicted category only (the paper's use of the classifier)
+  uniform_prior: {classifier: {predict: {prior: uniform}}} # the classifier's class-balanced output without the training objects' prior
   noisy_seg: {mapping: {segmentation: {source: noisy}}}    # segmentation noise on
   gt_nvs_1: {renders: {gt_renders: true, nvs: {n_v: 1}}}   # the NVS table: simulator renders ("GT")
   nvs_h3: {renders: {nvs: {n_v: 3, direction: horizontal}}}

@@ -51,7 +51,7 @@ STAGES: dict[str, Stage] = {s.name: s for s in (
     Stage("classifier_views", ("seed", "agent", "world.scene_dataset", "world.episodes", "classifier.data"), ("world_scene",)),
     Stage("train_classifier", ("seed", "classifier.model", "classifier.train", "classifier.augment", "classifier.data"),
           ("classifier_views",)),
-    Stage("classify_goals", ("classifier.train.device",), ("train_classifier", "goal_images")),
+    Stage("classify_goals", ("classifier.train.device", "classifier.predict"), ("train_classifier", "goal_images")),
     Stage("classifier_report", (), ("classify_goals",)),
     Stage("render_instances", ("agent", "simulator", "renders"), ("instances",)),
     Stage("render_features", ("matching.matcher", "matching.features", "matching.device"), ("render_instances",)),

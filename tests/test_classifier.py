@@ -23,7 +23,7 @@ from steps.classifier.data import ViewSet, balanced_epoch, load_view_set, split_
 from steps.classifier.metrics import scores
 from steps.classifier.model import WeightsFileError, build_model
 from steps.classifier.params import ModelParams
-from steps.classifier.predict import load_model
+from steps.classifier.predict import ModelFileError, apply_prior, class_prior, load_model, probabilities
 from steps.classifier.report import PREDICTION_COLUMNS
 from steps.classifier.views import ViewsFileError, read_views
 from steps.datasets.iin import GOAL_CATEGORIES
@@ -290,6 +290,41 @@ def test_prediction_is_deterministic_and_reported(tiny_model, tiny_goal_images, 
         assert report.loc[c, "images"] == mine.sum()
         assert report.loc[c, "correct"] == (correct & mine).sum()
     assert png.stat().st_size > 1000
+
+
+def test_predictions_are_weighted_by_the_training_objects_prior(tiny_model, tiny_goal_images, tmp_path, capsys):
+    """classifier.predict.prior: objects multiplies the class-balanced output by the training objects'
+    category shares (+1 each) and renormalises; uniform leaves it as it is; a model file without the
+    counts is refused with a message naming it."""
+    classifier = load_model(tiny_model / "model.pt")
+    counts = classifier.info["objects_per_category"]
+    assert set(counts) == set(GOAL_CATEGORIES) and sum(counts.values()) >= 1
+    prior = class_prior(classifier, "objects", tiny_model / "model.pt")
+    expected = np.array([counts[c] + 1.0 for c in GOAL_CATEGORIES])
+    np.testing.assert_allclose(prior, expected / expected.sum())
+    np.testing.assert_allclose(class_prior(classifier, "uniform"), np.full(6, 1 / 6))
+    raw = np.array([[0.5, 0.1, 0.1, 0.1, 0.1, 0.1], [0.1, 0.1, 0.1, 0.1, 0.1, 0.5]])
+    weighted = apply_prior(raw, np.array([0.5, 0.1, 0.1, 0.1, 0.1, 0.1]))
+    np.testing.assert_allclose(weighted.sum(axis=1), 1.0)
+    np.testing.assert_allclose(weighted[1, 0] / weighted[1, 5], (0.1 * 0.5) / (0.5 * 0.1))  # Bayes: likelihood x prior
+    assert weighted[0].argmax() == 0 and weighted[0, 0] > raw[0, 0]
+    # The CLI: uniform gives the network's softmax, objects the weighted one.
+    goals = read_goal_images(tiny_goal_images)
+    net = probabilities(classifier.model, goals.images, classifier.input_size)
+    for kind, want in (("uniform", net), ("objects", apply_prior(net, prior))):
+        out = tmp_path / f"{kind}.csv"
+        config_json = json.dumps({"classifier": {"train": {"device": "cpu"}, "predict": {"prior": kind}}})  # the job config
+        assert classifier_main(["predict", "--model", str(tiny_model / "model.pt"), "--goal-images", str(tiny_goal_images),
+                                "--out", str(out), "--threads", "1", "--config-json", config_json]) == 0
+        table = pd.read_csv(out)
+        np.testing.assert_allclose(table[[f"p_{c}" for c in GOAL_CATEGORIES]].to_numpy(), want, atol=2e-6)
+    # A model file from before the prior: refused, naming the file.
+    payload = torch.load(tiny_model / "model.pt", weights_only=True)
+    del payload["info"]["objects_per_category"]
+    old = tmp_path / "old_model.pt"
+    torch.save(payload, old)
+    with pytest.raises(ModelFileError, match="old_model.pt.*objects_per_category"):
+        class_prior(load_model(old), "objects", old)
 
 
 def test_report_refuses_predictions_of_other_goal_images(tiny_model, tiny_goal_images, tmp_path, capsys):

@@ -370,6 +370,13 @@ properties:
     default: {}
     description: The goal-image classifier, trained on goal-like views of the train split (steps/classifier, docs/classifier.md)
     properties:
+      predict:
+        type: object
+        additionalProperties: false
+        default: {}
+        description: how classify_goals turns the network's output into probabilities
+        properties:
+          prior: {enum: [objects, uniform], default: objects, description: "objects: weight the class-balanced output by the training objects' category shares (the train split's goal prior, Bayes' rule); uniform: the output as it is"}
       data:
         type: object
         additionalProperties: false

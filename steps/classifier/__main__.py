@@ -64,20 +64,26 @@ def _cmd_train(args: argparse.Namespace) -> None:
 
 def _cmd_predict(args: argparse.Namespace) -> None:
     from ..datasets.goal_images import read_goal_images
-    from .predict import load_model, probabilities
+    from .predict import apply_prior, class_prior, load_model, probabilities
     from .report import prediction_table, write_csv
 
     from ..device import resolve_device
 
     log = setup_logging(args.log)
     _threads(args.threads)
-    device_name = resolve_config(args).get("classifier", {}).get("train", {}).get("device")
+    section = resolve_config(args).get("classifier", {})
+    device_name = section.get("train", {}).get("device")
     if device_name is None:
-        raise ParamsError("config key 'classifier.train.device' is missing (the predict step reads only it)")
+        raise ParamsError("config key 'classifier.train.device' is missing (the predict step reads it and classifier.predict)")
+    prior_kind = section.get("predict", {}).get("prior")
+    if prior_kind is None:
+        raise ParamsError("config key 'classifier.predict.prior' is missing (validate the config first: the schema fills it)")
     device = resolve_device(device_name, "classifier.train.device")
     classifier = load_model(args.model)
+    prior = class_prior(classifier, prior_kind, args.model)  # [C]
     goals = read_goal_images(args.goal_images)
     probs = probabilities(classifier.model.to(device), goals.images, classifier.input_size, device)  # [G, C]
+    probs = apply_prior(probs, prior)
     table = prediction_table(goals.scene, goals.goal_object_id, goals.goal_image_id, probs)
     write_csv(args.out, table)
     log.info("%s: %d goal images classified, predicted %s", goals.scene, len(table),

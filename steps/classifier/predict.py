@@ -64,6 +64,32 @@ def load_model(path: Path | str) -> TrainedClassifier:
                              payload.get("info", {}))
 
 
+def class_prior(classifier: TrainedClassifier, kind: str, path: Path | str = "") -> np.ndarray:
+    """float64 [C]: the prior over ``GOAL_CATEGORIES`` that predictions are weighted by.
+
+    ``uniform``: none (the network's class-balanced output as it is). ``objects``: the share of each
+    category among the objects the model was trained on (the train split's goal-category objects;
+    episodes draw goals per instance, so this is the goal prior). Training draws classes evenly, so
+    the network's output is proportional to the likelihood of the image per class, and multiplying
+    it by the prior gives the posterior on the train split's goal distribution (Bayes' rule)."""
+    if kind == "uniform":
+        return np.full(len(GOAL_CATEGORIES), 1.0 / len(GOAL_CATEGORIES))
+    if kind != "objects":
+        raise ValueError(f"classifier.predict.prior must be objects or uniform, got {kind!r}")
+    counts = classifier.info.get("objects_per_category")
+    if not isinstance(counts, dict):
+        raise ModelFileError(f"{path}: the model file has no objects_per_category (trained before the prior existed): "
+                             "retrain it, or set classifier.predict.prior: uniform")
+    prior = np.array([float(counts.get(c, 0)) + 1.0 for c in GOAL_CATEGORIES])  # +1: no category ruled out
+    return prior / prior.sum()
+
+
+def apply_prior(probabilities: np.ndarray, prior: np.ndarray) -> np.ndarray:
+    """float64 [N, C] posteriors: ``probabilities`` [N, C] times ``prior`` [C], each row renormalised."""
+    weighted = np.asarray(probabilities, np.float64) * np.asarray(prior, np.float64)[None, :]
+    return weighted / np.maximum(weighted.sum(axis=1, keepdims=True), 1e-300)
+
+
 @torch.no_grad()
 def probabilities(model: nn.Module, images: np.ndarray, input_size: int, device: torch.device | str = "cpu",
                   batch_size: int = 64) -> np.ndarray:

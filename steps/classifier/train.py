@@ -156,6 +156,7 @@ def train_classifier(views: ViewSet, params: ClassifierParams, master_seed: int,
         "params": as_dict(params), "seed": seed, "best_epoch": best_epoch, "history": history,
         "train_objects": sorted(set(keys[train_rows])), "holdout_objects": sorted(set(keys[holdout_rows])),
         "train_views": int(len(train_rows)), "sources": list(views.sources),
+        "objects_per_category": views.objects_per_category(),  # every object with views, held-out ones too: the prior
     }
     classifier = TrainedClassifier(model, model_p.arch, model_p.input_size, GOAL_CATEGORIES, info)
     return TrainResult(classifier, history, best_epoch, train_rows, holdout_rows)
