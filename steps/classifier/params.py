@@ -56,8 +56,9 @@ class ClassifierParams:
 
 
 def classifier_params(config: dict) -> ClassifierParams:
-    """``ClassifierParams`` from a validated config's ``classifier`` section (``data`` left out)."""
+    """``ClassifierParams`` from a validated config's ``classifier`` section (``data``, the views'
+    keys, and ``predict``, the prediction step's, left out)."""
     if "classifier" not in config:
         raise ParamsError("config has no 'classifier' section (validate the config first: the schema fills it)")
-    section = {k: v for k, v in config["classifier"].items() if k != "data"}
+    section = {k: v for k, v in config["classifier"].items() if k not in ("data", "predict")}
     return build(ClassifierParams, section, "classifier")
