@@ -153,7 +153,10 @@ def test_row_leaves_give_the_gradient_of_the_packed_rows(backend, semantics):
     loss(leaves.render(cam, RasterSettings(), semantics, backend)).backward()
     got = leaves.packed_grad()
     assert got.shape == packed.shape and got.is_contiguous()
-    assert torch.equal(got, packed.grad)
+    if backend == "numba":  # our kernels: bitwise
+        assert torch.equal(got, packed.grad)
+    else:  # PyTorch autograd sums a strided slice's gradient in its own order: equal to rounding
+        torch.testing.assert_close(got, packed.grad, rtol=1e-5, atol=1e-6)
     assert torch.count_nonzero(got[:, :8]) > 0
     assert (torch.count_nonzero(got[:, 8:]) > 0) == semantics
 
