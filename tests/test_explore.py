@@ -215,7 +215,10 @@ def test_exploration_covers_the_tiny_world(tiny_exploration, tiny_world):
     assert stats["finished_reason"] == "no reachable frontier"
     coverage = json.loads((tiny_exploration / "exploration_coverage.json").read_text())
     assert coverage["coverage_navigable"] >= 0.90 and coverage["frames"] == stats["frames_kept"]
-    assert stats["collisions"] <= 10
+    # Plans at the agent's radius to doorway-wide frontiers bump more in the tiny world's cramped
+    # rooms (21 in 257 steps, against 6 in 159 when only 30-cell frontiers got them), the price of
+    # not giving up rooms behind narrowed doorways (bench/sweep_coverage.py: one 8-room floor 0.52 -> 0.999).
+    assert stats["collisions"] <= 30 and stats["collisions"] <= 0.12 * stats["steps"]
     assert 0 < stats["frames_kept"] <= stats["steps"] + 1
     with ObservationReader(tiny_exploration / "observations.h5") as reader:
         assert len(reader) == stats["frames_kept"]
