@@ -333,6 +333,7 @@ tables:                     # which variants fill which of the paper's tables (r
     noisy_seg: GaussNav, noisy segmentation
     verify: GaussNav + verification on arrival
     top1: GaussNav, predicted category only
+    top2: GaussNav, two most probable categories
     uniform_prior: GaussNav, classifier without the goal prior
     gt_nvs_1: GT original n_v=1
     nvs_h3: horizontal n_v=3
@@ -353,6 +354,7 @@ variants:                   # the paper's ablations: name -> overrides (README, 
   gt_goal: {grounding: {source: oracle_goal}}              # the true object's box ("perfect goal localization")
   verify: {navigation: {verify: {enabled: true}}}          # beyond the paper: verify on arrival, fall back to the next-ranked candidate
   top1: {matching: {top_categories: 1}}                    # candidates of the predicted category only (the paper's use of the classifier)
+  top2: {matching: {top_categories: 2}}                    # candidates of the two most probable categories
   uniform_prior: {classifier: {predict: {prior: uniform}}} # the classifier's class-balanced output without the training objects' prior
   noisy_seg: {mapping: {segmentation: {source: noisy}}}    # segmentation noise on
   gt_nvs_1: {renders: {gt_renders: true, nvs: {n_v: 1}}}   # the NVS table: simulator renders ("GT")
