@@ -274,6 +274,7 @@ matching:                   # goal image vs per-instance renders: match tables a
   sift_ratio: 0.8           # Lowe's ratio of the sift matcher
   geometry: {verify: false, threshold: 3.0, confidence: 0.999, max_iters: 2000}   # RANSAC F inliers (px)
   score: inliers            # Omega: matches (the paper) | inliers (RANSAC F; better in bench_matching)
+  object_mask_dilate: 4     # px around the renders' object masks, for score object_inliers
   min_score: 0              # best Omega below this selects no instance
   candidate_fallback: next_category   # predicted category without instances: none | next_category | all
   top_categories: 3         # candidates: instances of the k most probable categories (1 = the paper: the predicted one; the top1 variant)
@@ -334,6 +335,7 @@ tables:                     # which variants fill which of the paper's tables (r
     verify: GaussNav + verification on arrival
     top1: GaussNav, predicted category only
     top2: GaussNav, two most probable categories
+    object_score: GaussNav, inliers on the object, top 6 re-scored
     uniform_prior: GaussNav, classifier without the goal prior
     gt_nvs_1: GT original n_v=1
     nvs_h3: horizontal n_v=3
@@ -355,6 +357,7 @@ variants:                   # the paper's ablations: name -> overrides (README, 
   verify: {navigation: {verify: {enabled: true}}}          # beyond the paper: verify on arrival, fall back to the next-ranked candidate
   top1: {matching: {top_categories: 1}}                    # candidates of the predicted category only (the paper's use of the classifier)
   top2: {matching: {top_categories: 2}}                    # candidates of the two most probable categories
+  object_score: {matching: {score: object_inliers, rescore: {top_k: 6}}}   # Omega: RANSAC inliers on the instance itself, six renders re-scored
   uniform_prior: {classifier: {predict: {prior: uniform}}} # the classifier's class-balanced output without the training objects' prior
   noisy_seg: {mapping: {segmentation: {source: noisy}}}    # segmentation noise on
   gt_nvs_1: {renders: {gt_renders: true, nvs: {n_v: 1}}}   # the NVS table: simulator renders ("GT")

@@ -25,7 +25,7 @@ from steps.matching.first_pass import (
     normalized,
 )
 from steps.matching.inputs import GoalPrediction, read_oracle_table
-from steps.matching.pairs import LightGlueScorer, fundamental_inliers
+from steps.matching.pairs import LightGlueScorer, fundamental_inlier_mask, fundamental_inliers, points_on_mask
 from steps.matching.params import GeometryParams, matching_params
 from steps.matching.selection import (
     RenderRow,
@@ -159,6 +159,44 @@ def test_fundamental_inliers_find_the_consistent_matches():
     assert 58 <= inliers <= 64
     assert fundamental_inliers(all0, all1, params) == inliers  # seeded
     assert fundamental_inliers(all0[:7], all1[:7], params) == 0
+
+
+def test_object_inliers_count_the_consistent_matches_on_the_instance():
+    """score object_inliers: RANSAC inliers whose render keypoint lies on the instance's mask. A copy
+    of the object elsewhere in the render matches the goal's object too, but those matches disagree
+    with the background's epipolar geometry: outliers, so they do not count."""
+    rng = np.random.default_rng(1)
+    k = np.array([[200.0, 0, 160], [0, 200.0, 120], [0, 0, 1]])
+    angle = np.radians(8)
+    rotation = np.array([[np.cos(angle), 0, np.sin(angle)], [0, 1, 0], [-np.sin(angle), 0, np.cos(angle)]])
+    scene = rng.uniform([-2, -1, 3], [2, 1, 6], size=(80, 3))  # [80, 3] the room and the true object
+    goal = (scene @ k.T)[:, :2] / scene[:, 2:]
+    moved = scene @ rotation.T + np.array([0.4, 0.0, 0.1])
+    render = (moved @ k.T)[:, :2] / moved[:, 2:]
+    # 20 matches from the goal's object to a copy elsewhere in the render: not the background's geometry
+    copy_goal = goal[:20] + 0.0
+    copy_render = render[:20] + np.array([90.0, 35.0]) + rng.normal(0, 0.5, (20, 2))
+    goal_pts, render_pts = np.concatenate([goal, copy_goal]), np.concatenate([render, copy_render])
+    params = GeometryParams(verify=True, threshold=1.0, confidence=0.999, max_iters=2000)
+    inlier = fundamental_inlier_mask(goal_pts, render_pts, params)
+    assert inlier.shape == (100,) and inlier[:80].mean() > 0.9 and inlier[80:].mean() < 0.3
+    assert int(inlier.sum()) == fundamental_inliers(goal_pts, render_pts, params)
+    # Masks: the true object's pixels (around the first 20 render points) vs the copy's.
+    true_mask = np.zeros((240, 320), bool)
+    copy_mask = np.zeros((240, 320), bool)
+    for (x, y) in render[:20]:
+        true_mask[int(y), int(x)] = True
+    for (x, y) in copy_render:
+        if 0 <= x < 320 and 0 <= y < 240:
+            copy_mask[int(y), int(x)] = True
+    on_true = points_on_mask(render_pts, true_mask)
+    on_copy = points_on_mask(render_pts, copy_mask)
+    assert int((inlier & on_true).sum()) >= 18 > int((inlier & on_copy).sum())
+    # Feature images smaller than the stored render: keypoints scale to the mask's pixels.
+    half = render_pts / 2.0
+    np.testing.assert_array_equal(points_on_mask(half, true_mask, (2.0, 2.0)), on_true)
+    row = RenderRow(0, 3, 50, matches=40, inliers=30, rescored=True, object_inliers=12)
+    assert (row.omega("matches"), row.omega("inliers"), row.omega("object_inliers")) == (40, 30, 12)
 
 
 def test_feature_store_roundtrip_and_errors(tmp_path):

@@ -499,7 +499,8 @@ properties:
           threshold: {type: number, exclusiveMinimum: 0, default: 3.0, description: "pixels of the feature images, RANSAC threshold"}
           confidence: {type: number, exclusiveMinimum: 0, exclusiveMaximum: 1, default: 0.999}
           max_iters: {type: integer, minimum: 1, default: 2000}
-      score: {enum: [matches, inliers], default: inliers, description: "Omega(s): matched keypoints (the paper) | their RANSAC inliers"}
+      score: {enum: [matches, inliers, object_inliers], default: inliers, description: "Omega(s): matched keypoints (the paper) | their RANSAC inliers | those inliers whose render keypoint lies on the instance (its object mask dilated by object_mask_dilate px)"}
+      object_mask_dilate: {type: integer, minimum: 0, default: 4, description: "px of the renders' object masks added around the instance for score object_inliers"}
       min_score: {type: integer, minimum: 0, default: 0, description: "an episode whose best Omega is below this selects no instance (-1)"}
       candidate_fallback: {enum: [none, next_category, all], default: next_category, description: "candidates when the predicted category has no instance: none | the most probable category that has one | all instances"}
       top_categories: {type: integer, minimum: 1, maximum: 6, default: 3, description: "candidates are the instances of the classifier's k most probable categories (1 = the paper: the predicted category only; 3, the default, recovers most of a weak classifier's errors; ignored with use_classifier false)"}

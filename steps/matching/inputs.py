@@ -18,6 +18,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 from pathlib import Path
 
+import cv2
 import h5py
 import numpy as np
 import pandas as pd
@@ -86,6 +87,18 @@ def image_stack(path: Path | str, kind: str) -> ImageStack:
         read_goal_set(path)
         return ImageStack(path, GOAL_IMAGES)
     raise ValueError(f"unknown image set kind {kind!r} (renders or goals)")
+
+
+def read_render_object_masks(path: Path | str, dilate: int) -> np.ndarray:
+    """bool [R, H, W]: every render's object mask (``/renders/object_mask``), grown by ``dilate`` px."""
+    try:
+        masks = np.asarray(read_renders(path).object_mask, bool)
+    except RendersFileError as error:
+        raise MatchingInputError(str(error)) from error
+    if dilate > 0:
+        kernel = cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (2 * dilate + 1, 2 * dilate + 1))
+        masks = np.stack([cv2.dilate(m.astype(np.uint8), kernel).astype(bool) for m in masks]) if len(masks) else masks
+    return masks
 
 
 def read_render_instances(path: Path | str) -> np.ndarray:

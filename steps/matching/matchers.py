@@ -23,7 +23,7 @@ from torch import Tensor
 from .feature_store import FeatureStore
 from .first_pass import first_pass_matches, normalized
 from ..device import resolve_device
-from .pairs import LightGlueScorer, SiftScorer, fundamental_inliers
+from .pairs import LightGlueScorer, SiftScorer, fundamental_inlier_mask, points_on_mask
 from .params import MatchingParams
 from .selection import (
     NO_INSTANCE,
@@ -83,7 +83,12 @@ class FeatureMatcher:
     """First pass over every candidate render, full matcher on the chosen few, i_max."""
 
     def __init__(self, params: MatchingParams, goals: FeatureStore, renders: FeatureStore,
-                 render_instances: np.ndarray, seed: int):
+                 render_instances: np.ndarray, seed: int, object_masks: np.ndarray | None = None):
+        """``object_masks`` (bool [R, H, W], the stored renders' pixels of their instance) are needed
+        for ``score: object_inliers``."""
+        if params.score == "object_inliers" and object_masks is None:
+            raise ValueError("matching.score object_inliers needs the renders' object masks")
+        self.object_masks = object_masks
         self.name = params.matcher
         self.params = params
         self.goals = goals
@@ -129,8 +134,14 @@ class FeatureMatcher:
             row.matches = int(pairs.shape[0])
             row.rescored = True
             if p.computes_inliers:
-                row.inliers = fundamental_inliers(goal.keypoints[pairs[:, 0]], render.keypoints[pairs[:, 1]],
-                                                  p.geometry, seed=self.seed)
+                points = render.keypoints[pairs[:, 1]]  # [M, 2] (x, y) in the render's feature image
+                inlier = fundamental_inlier_mask(goal.keypoints[pairs[:, 0]], points, p.geometry, seed=self.seed)
+                row.inliers = int(inlier.sum())
+                if self.object_masks is not None:
+                    mask = self.object_masks[row.render]  # [H, W] stored render pixels
+                    w, h = (int(v) for v in self.renders.image_size[row.render])
+                    on = points_on_mask(points, mask, (mask.shape[1] / w, mask.shape[0] / h))
+                    row.object_inliers = int((inlier & on).sum())
         selection = select_instance(rows, p.score)
         if selection.instance != NO_INSTANCE and selection.best < p.min_score:
             return EpisodeMatch(Selection(NO_INSTANCE, selection.best, selection.second), rows, BELOW_MIN_SCORE,

@@ -64,13 +64,26 @@ class SiftScorer:
         return np.array(pairs, np.int64).reshape(-1, 2)
 
 
-def fundamental_inliers(points0: np.ndarray, points1: np.ndarray, params: GeometryParams, seed: int = 0) -> int:
-    """RANSAC inliers of a fundamental matrix between matched points ``points0`` / ``points1`` (float [M, 2],
-    pixels); 0 with fewer than 8 matches or when RANSAC finds no model. Seeded: same input, same count."""
+def fundamental_inlier_mask(points0: np.ndarray, points1: np.ndarray, params: GeometryParams, seed: int = 0) -> np.ndarray:
+    """bool [M]: the RANSAC fundamental-matrix inliers among matched points ``points0`` / ``points1``
+    (float [M, 2], pixels); none with fewer than 8 matches or when RANSAC finds no model. Seeded."""
     m = points0.shape[0]
     if m < MIN_FUNDAMENTAL_MATCHES:
-        return 0
+        return np.zeros(m, bool)
     cv2.setRNGSeed(seed)
     _, mask = cv2.findFundamentalMat(np.ascontiguousarray(points0, np.float64), np.ascontiguousarray(points1, np.float64),
                                      cv2.FM_RANSAC, params.threshold, params.confidence, params.max_iters)
-    return 0 if mask is None else int(mask.sum())
+    return np.zeros(m, bool) if mask is None else mask.reshape(-1).astype(bool)
+
+
+def fundamental_inliers(points0: np.ndarray, points1: np.ndarray, params: GeometryParams, seed: int = 0) -> int:
+    """The number of :func:`fundamental_inlier_mask` inliers; 0 with fewer than 8 matches."""
+    return int(fundamental_inlier_mask(points0, points1, params, seed).sum())
+
+
+def points_on_mask(points: np.ndarray, mask: np.ndarray, scale: tuple[float, float] = (1.0, 1.0)) -> np.ndarray:
+    """bool [M]: whether each keypoint (float [M, 2], (x, y) pixels of the feature image) falls on a
+    set pixel of ``mask`` (bool [H, W], the stored image's pixels; ``scale`` = stored / feature size)."""
+    cols = np.clip(np.floor(points[:, 0] * scale[0]).astype(np.int64), 0, mask.shape[1] - 1)
+    rows = np.clip(np.floor(points[:, 1] * scale[1]).astype(np.int64), 0, mask.shape[0] - 1)
+    return mask[rows, cols]

@@ -88,7 +88,8 @@ class MatchingParams:
     lightglue: LightGlueParams
     sift_ratio: float  # Lowe's ratio of the sift matcher (OpenCV brute force, 2 nearest neighbours)
     geometry: GeometryParams
-    score: Literal["matches", "inliers"]  # Omega(s): raw matched keypoints or RANSAC inliers
+    score: Literal["matches", "inliers", "object_inliers"]  # Omega(s): raw matched keypoints, RANSAC inliers, or the inliers on the instance
+    object_mask_dilate: int  # px the renders' object masks grow by for score object_inliers
     min_score: int  # an episode whose best Omega is below this selects no instance (-1)
     candidate_fallback: Literal["none", "next_category", "all"]  # candidates when the predicted category has no instance
     top_categories: int  # candidates: the instances of the k most probable categories (1: the paper's, the predicted one)
@@ -102,7 +103,7 @@ class MatchingParams:
 
     @property
     def computes_inliers(self) -> bool:
-        return self.geometry.verify or self.score == "inliers"
+        return self.geometry.verify or self.score in ("inliers", "object_inliers")
 
 
 def matching_params(config: dict) -> MatchingParams:

@@ -34,6 +34,7 @@ from .inputs import (
     read_oracle_table,
     read_predictions,
     read_render_instances,
+    read_render_object_masks,
 )
 from .matchers import (
     Episode,
@@ -163,7 +164,8 @@ def build_matcher(params: MatchingParams, inputs: MatchInputs, goals: GoalSet, s
     if goal_store.attrs.get("extractor_params") != render_store.attrs.get("extractor_params"):
         log.warning("goal and render features were extracted with different parameters: %s vs %s",
                     goal_store.attrs.get("extractor_params"), render_store.attrs.get("extractor_params"))
-    return FeatureMatcher(params, goal_store, render_store, render_instances, seed)
+    masks = read_render_object_masks(inputs.renders, params.object_mask_dilate) if params.score == "object_inliers" else None
+    return FeatureMatcher(params, goal_store, render_store, render_instances, seed, masks)
 
 
 def match_episodes(matcher: Matcher, episodes: list[tuple[Episode, str]], goals: GoalSet) -> list[EpisodeResult]:

@@ -25,8 +25,11 @@ class RenderRow:
     matches: int = -1  # the full matcher's matches; -1 = not re-scored
     inliers: int = -1  # RANSAC fundamental-matrix inliers of those; -1 = not computed
     rescored: bool = False
+    object_inliers: int = -1  # those inliers whose render keypoint lies on the instance (its object mask); -1 = not computed
 
     def omega(self, score: str) -> int:
+        if score == "object_inliers":
+            return self.object_inliers
         return self.inliers if score == "inliers" else self.matches
 
 
