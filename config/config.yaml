@@ -336,6 +336,7 @@ tables:                     # which variants fill which of the paper's tables (r
     top1: GaussNav, predicted category only
     top2: GaussNav, two most probable categories
     object_score: GaussNav, inliers on the object, top 6 re-scored
+    object_views: GaussNav, training and object-centred views
     uniform_prior: GaussNav, classifier without the goal prior
     gt_nvs_1: GT original n_v=1
     nvs_h3: horizontal n_v=3
@@ -358,6 +359,7 @@ variants:                   # the paper's ablations: name -> overrides (README, 
   top1: {matching: {top_categories: 1}}                    # candidates of the predicted category only (the paper's use of the classifier)
   top2: {matching: {top_categories: 2}}                    # candidates of the two most probable categories
   object_score: {matching: {score: object_inliers, rescore: {top_k: 6}}}   # Omega: RANSAC inliers on the instance itself, six renders re-scored
+  object_views: {renders: {view_source: both}}            # renders from the training views and from object-centred cameras in explored free space
   uniform_prior: {classifier: {predict: {prior: uniform}}} # the classifier's class-balanced output without the training objects' prior
   noisy_seg: {mapping: {segmentation: {source: noisy}}}    # segmentation noise on
   gt_nvs_1: {renders: {gt_renders: true, nvs: {n_v: 1}}}   # the NVS table: simulator renders ("GT")
