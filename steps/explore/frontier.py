@@ -25,8 +25,9 @@ Failures handled:
   the agent is in a pocket (under ``TRAPPED_M2`` reachable) and else, at the agent radius, only
   for frontiers of ``DOOR_FRONTIER_CELLS`` or more (a doorway's width, not a sliver of floor behind
   furniture); exploration ends only when no frontier is reachable even at the tightest clearance
-  (a room behind a gap the map narrowed is not given up while the agent may fit); the cells the agent's centre has passed always count as
-  traversable, and a heading that bumped without moving at a cell is not taken there again.
+  (a room behind a gap the map narrowed is not given up while the agent may fit); the cells the
+  agent's centre has passed always count as traversable, and a heading that bumped without moving
+  at a cell is not taken there again.
 """
 
 from __future__ import annotations
@@ -183,8 +184,7 @@ class FrontierExplorer:
                 if level == 1:
                     trapped = self._reachable_area(traversible, local_agent) < TRAPPED_M2
                 goal = self._choose_goal(traversible, local_agent, window, offset,
-                                         None if level == 0 or trapped else
-                                         (DOOR_FRONTIER_CELLS if level == 1 else None))
+                                         DOOR_FRONTIER_CELLS if level == 1 and not trapped else None)
                 if goal is None:
                     continue
                 goal_mask = np.zeros(traversible.shape, bool)
