@@ -167,7 +167,7 @@ def test_frame_selection_keeps_frames_that_see_new_floor():
     def seen(selector: FrameSelector) -> tuple[list[int], np.ndarray]:
         kept, grid = [], np.zeros(maps.frame.shape, bool)
         for i, (c2w, depth) in enumerate(zip(poses, depths)):
-            if selector.keep(i, c2w, lambda c2w=c2w, depth=depth: maps.carved_cells(depth, c2w, 42.0)):
+            if selector.keep(i, c2w, maps.carved_cells(depth, c2w, 42.0)):
                 kept.append(i)
                 grid[maps.carved_cells(depth, c2w, 42.0)] = True
         return kept, grid
@@ -183,9 +183,9 @@ def test_frame_selection_keeps_frames_that_see_new_floor():
     # and the same spin again keeps nothing.
     novelty_only = FrameSelector(KeepParams("pose_change", 1, 100.0, 720.0, min_new_area=0.5), maps.frame.shape, params.cell)
     first = [i for i, (c2w, depth) in enumerate(zip(poses, depths))
-             if novelty_only.keep(i, c2w, lambda c2w=c2w, depth=depth: maps.carved_cells(depth, c2w, 42.0))]
+             if novelty_only.keep(i, c2w, maps.carved_cells(depth, c2w, 42.0))]
     second = [i for i, (c2w, depth) in enumerate(zip(poses, depths))
-              if novelty_only.keep(12 + i, c2w, lambda c2w=c2w, depth=depth: maps.carved_cells(depth, c2w, 42.0))]
+              if novelty_only.keep(12 + i, c2w, maps.carved_cells(depth, c2w, 42.0))]
     assert len(first) >= 9 and second == []
 
 

@@ -77,6 +77,7 @@ class ExplorationMaps:
         self.explored = np.zeros((n, n), bool)  # [R, C]
         self.visited = np.zeros((n, n), bool)  # [R, C], cells the agent's centre passed
         self._last_visited: tuple[int, int] | None = None
+        self.last_view_cells: tuple[np.ndarray, np.ndarray] | None = None  # (rows, cols) the latest update carved
 
     def _sampled(self, depth: np.ndarray, c2w: np.ndarray, hfov: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """World points [N, 3] of the sampled pixels, their depth readings [N] and the valid mask [N]."""
@@ -110,7 +111,7 @@ class ExplorationMaps:
         p = self.params
         points, d, valid = sampled = self._sampled(depth, c2w, hfov)
         hit = valid & (d < p.max_depth - 1e-4)
-        rows, cols = self.carved_cells(depth, c2w, hfov, sampled)
+        rows, cols = self.last_view_cells = self.carved_cells(depth, c2w, hfov, sampled)
         self.explored[rows, cols] = True
         # Obstacles: hits within the height band.
         heights = points[:, 1] - self.floor_height

@@ -5,7 +5,6 @@ from __future__ import annotations
 import math
 import time
 from dataclasses import dataclass, field
-from typing import Callable
 
 import numpy as np
 from tqdm import tqdm
@@ -35,7 +34,8 @@ class FrameSelector:
     """Decides which observations go to the store.
 
     With ``min_new_area`` the selector also keeps a frame whose view (``view_cells``: the map cells
-    its depth sees, :meth:`ExplorationMaps.carved_cells`) holds at least that much floor that no kept
+    its depth sees, :meth:`ExplorationMaps.carved_cells`; the explorer's map update has carved them
+    already, ``ExplorationMaps.last_view_cells``) holds at least that much floor that no kept
     frame has seen: turning in place by less than ``min_rotation`` with a camera narrower than the
     turn leaves wedges of floor that only the dropped frames saw, and the map never learns them.
     """
@@ -46,10 +46,9 @@ class FrameSelector:
         self._cell_area = cell * cell
         self._seen = np.zeros(map_shape, bool) if map_shape is not None and params.min_new_area > 0 else None  # [R, C]
 
-    def keep(self, step: int, c2w: np.ndarray, view_cells: Callable[[], tuple[np.ndarray, np.ndarray]] | None = None) -> bool:
-        """``view_cells`` (called only when needed) gives the frame's seen cells (rows, cols)."""
+    def keep(self, step: int, c2w: np.ndarray, view_cells: tuple[np.ndarray, np.ndarray] | None = None) -> bool:
+        """``view_cells``: the frame's seen map cells (rows, cols), None without depth."""
         p = self.params
-        cells = None
         if self._last is None or p.mode == "every":
             decision = True
         elif p.mode == "every_k":
@@ -60,15 +59,14 @@ class FrameSelector:
             turned = math.degrees(math.acos(max(-1.0, min(1.0, cos))))
             decision = moved >= p.min_translation or turned >= p.min_rotation
             if not decision and self._seen is not None and view_cells is not None:
-                cells = view_cells()
-                new = ~self._seen[cells]
-                unique = np.unique(cells[0][new] * self._seen.shape[1] + cells[1][new]).size
+                rows, cols = view_cells
+                new = ~self._seen[rows, cols]
+                unique = np.unique(rows[new] * self._seen.shape[1] + cols[new]).size
                 decision = unique * self._cell_area >= p.min_new_area
         if decision:
             self._last = np.array(c2w)
             if self._seen is not None and view_cells is not None:
-                cells = cells if cells is not None else view_cells()
-                self._seen[cells] = True
+                self._seen[view_cells] = True
         return decision
 
 
@@ -126,13 +124,12 @@ def explore(sim: Simulator, start: Episode, params: ExplorerParams, keep: KeepPa
     kept = 0
     with tqdm(total=params.max_steps, desc="explore", unit="step", disable=not progress, leave=False) as bar:
         while True:
-            view_cells = None if obs.depth is None else (
-                lambda o=obs: maps.carved_cells(o.depth, o.camera_pose, params.hfov))
+            action = explorer.act(obs)  # updates the maps with obs (carving its view once)
+            view_cells = None if obs.depth is None else maps.last_view_cells
             if selector.keep(obs.step, obs.camera_pose, view_cells):
                 if writer is not None:
                     writer.append(_frame(obs))
                 kept += 1
-            action = explorer.act(obs)
             if action == Action.STOP.label:
                 break
             obs = sim.step(action)
