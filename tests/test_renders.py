@@ -290,6 +290,10 @@ def test_renders_file_round_trip_and_errors_name_the_file(tmp_path):
     assert back.category == original.category and back.attrs["params"] == {"a": 1} and back.attrs["render_count"] == 3
     header = read_renders(path, images=False)
     assert len(header) == 3 and header.rgb.shape == (0, 8, 6, 3)
+    masks_only = read_renders(path, images=("object_mask",))  # what score object_inliers reads
+    assert np.array_equal(masks_only.object_mask, original.object_mask) and masks_only.rgb.shape == (0, 8, 6, 3)
+    with pytest.raises(ValueError, match="unknown image fields"):
+        read_renders(path, images=("mask",))
     empty = tmp_path / "empty.h5"
     write_renders(empty, small_render_set(0), {})
     assert len(read_renders(empty)) == 0

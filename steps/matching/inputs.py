@@ -92,7 +92,7 @@ def image_stack(path: Path | str, kind: str) -> ImageStack:
 def read_render_object_masks(path: Path | str, dilate: int) -> np.ndarray:
     """bool [R, H, W]: every render's object mask (``/renders/object_mask``), grown by ``dilate`` px."""
     try:
-        masks = np.asarray(read_renders(path).object_mask, bool)
+        masks = np.asarray(read_renders(path, images=("object_mask",)).object_mask, bool)
     except RendersFileError as error:
         raise MatchingInputError(str(error)) from error
     if dilate > 0:

@@ -138,9 +138,14 @@ def write_renders(path: Path | str, renders: RenderSet, attrs: dict) -> None:
 REQUIRED = tuple(f"renders/{name}" for name in IMAGE_FIELDS + ROW_FIELDS) + ("intrinsics",)
 
 
-def read_renders(path: Path | str, images: bool = True) -> RenderSet:
+def read_renders(path: Path | str, images: bool | tuple[str, ...] = True) -> RenderSet:
     """Read a renders file; ``images=False`` skips the image datasets (empty [0, H, W] arrays then,
-    R rows of everything else). Every error names the file."""
+    R rows of everything else), a tuple of ``IMAGE_FIELDS`` names reads only those. Every error
+    names the file."""
+    wanted = IMAGE_FIELDS if images is True else () if images is False else tuple(images)
+    unknown = sorted(set(wanted) - set(IMAGE_FIELDS))
+    if unknown:
+        raise ValueError(f"read_renders: unknown image fields {unknown} (known: {list(IMAGE_FIELDS)})")
     path = Path(path)
     if not path.is_file():
         raise RendersFileError(f"{path}: renders file does not exist")
@@ -161,7 +166,7 @@ def read_renders(path: Path | str, images: bool = True) -> RenderSet:
             data = {}
             for name in IMAGE_FIELDS:
                 ds = f[f"renders/{name}"]
-                data[name] = ds[...] if images else np.zeros((0, *ds.shape[1:]), ds.dtype)
+                data[name] = ds[...] if name in wanted else np.zeros((0, *ds.shape[1:]), ds.dtype)
             for name in ROW_FIELDS:
                 value = f[f"renders/{name}"][...]
                 if name in STRING_FIELDS:
@@ -177,12 +182,10 @@ def read_renders(path: Path | str, images: bool = True) -> RenderSet:
             attrs[key] = value.item() if isinstance(value, np.generic) else value
     renders = RenderSet(**data, intrinsics=k, attrs=attrs)
     n = len(renders)
-    lengths = {name: len(data[name]) for name in ROW_FIELDS}
-    if images:
-        lengths.update({name: len(data[name]) for name in IMAGE_FIELDS})
+    lengths = {name: len(data[name]) for name in ROW_FIELDS + wanted}
     if any(v != n for v in lengths.values()):
         raise RendersFileError(f"{path}: datasets disagree on the number of renders: {lengths}")
-    if images:
+    if wanted == IMAGE_FIELDS:
         try:
             check_rows(renders, str(path))
         except ValueError as error:
