@@ -11,8 +11,9 @@
         --out-csv classifier_accuracy.csv --out-png classifier_confusion.png [--title T] [--log FILE]
 
 ``train`` reads the ``seed`` and the ``classifier`` section (less ``classifier.data``, which the views
-generator ``python -m steps.world goal-views`` reads); ``predict`` reads only ``classifier.train.device``
-(the model file holds everything else prediction needs) and ``report`` no config. ``report`` is evaluation only: the true categories come
+generator ``python -m steps.world goal-views`` reads); ``predict`` reads ``classifier.train.device`` and
+``classifier.predict`` (the model file holds everything else prediction needs) and ``report`` no
+config. ``report`` is evaluation only: the true categories come
 from the goal-images files. Exit status 2 on bad inputs or config; nothing is written then.
 """
 
