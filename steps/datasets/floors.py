@@ -57,11 +57,15 @@ def scene_of_unit(unit: str) -> str:
     return unit.split("_f")[0]
 
 
+def content_floors(content_path: Path, gap: float) -> dict[str, SceneEpisodes]:
+    """:func:`split_floors` of one scene's content file ``<SceneID>.json.gz``."""
+    path = Path(content_path)
+    return split_floors(read_scene_episodes(path), path.name.split(".")[0], gap)
+
+
 def scene_units(content_path: Path, gap: float) -> list[str]:
     """The unit names of one scene's content file (what the workflow plans)."""
-    path = Path(content_path)
-    scene = path.name.split(".")[0]
-    return list(split_floors(read_scene_episodes(path), scene, gap))
+    return list(content_floors(content_path, gap))
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -73,8 +77,7 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--out", type=Path, required=True)
     args = parser.parse_args(argv)
     try:
-        scene = args.content.name.split(".")[0]
-        units = split_floors(read_scene_episodes(args.content), scene, args.gap)
+        units = content_floors(args.content, args.gap)
         if args.unit not in units:
             raise ValueError(f"{args.content}: unit {args.unit!r} is not one of its floors {sorted(units)} "
                              f"(dataset.floor_gap {args.gap} m)")
