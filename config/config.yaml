@@ -269,10 +269,19 @@ matching:                   # goal image vs per-instance renders: match tables a
     goal_max_side: 256      # px, likewise for the goal images (stored 512 x 512; 256 matches better, bench_matching)
     descriptor_dtype: float16
   first_pass: {ratio: 0.95, mutual: true}     # mutual nearest neighbours + ratio test ranks every render
-  rescore: {top_k: 2, max_per_instance: 1}    # the full matcher re-scores these (top_k 0 = all, the paper)
+  rescore: {top_k: 4, max_per_instance: 1}    # the full matcher re-scores these (top_k 0 = all, the paper)
   lightglue: {depth_confidence: 0.95, width_confidence: 0.99, filter_threshold: 0.1}
   sift_ratio: 0.8           # Lowe's ratio of the sift matcher
   geometry: {verify: false, threshold: 3.0, confidence: 0.999, max_iters: 2000}   # RANSAC F inliers (px)
+  localize:                 # beyond the paper: PnP of the goal camera on the renders' depth, then the candidate centred in its view
+    enabled: true           # false: i_max by Omega alone (the paper; the paper_match variant)
+    min_inliers: 12         # PnP RANSAC inliers a pose hypothesis needs
+    reprojection_px: 4.0    # px of the goal feature image
+    max_iters: 1000
+    confidence: 0.999
+    resolution: 96          # px, square map render from each hypothesis: colour check against the goal image, visibility
+    centre_sigma: 0.3       # visibility weight: a Gaussian of 0.3 x resolution px about the centre
+    min_visible: 1.0        # weighted pixels the best candidate needs (else i_max by Omega)
   score: inliers            # Omega: matches (the paper) | inliers (RANSAC F; better in bench_matching)
   object_mask_dilate: 4     # px around the renders' object masks, for score object_inliers
   min_score: 0              # best Omega below this selects no instance
@@ -318,7 +327,7 @@ navigation:                 # the GaussNav agent (docs/navigation.md)
 tables:                     # which variants fill which of the paper's tables (results/<split>/tables/)
   reference: default        # rows are compared (paired, same episodes) with this variant
   main: [default, gt_match, gt_goal]
-  ablations: [default, no_classifier, top1, uniform_prior, no_match, no_nvs, sift, gt_match, gt_goal, noisy_seg, verify]
+  ablations: [default, paper_match, no_classifier, top1, uniform_prior, no_match, no_nvs, sift, gt_match, gt_goal, noisy_seg, verify]
   error_analysis: [default, gt_match, gt_goal]
   nvs: [no_nvs, gt_nvs_1, nvs_h3, nvs_h5, default, nvs_v5, gt_nvs_h3, gt_nvs_h5, gt_nvs_v3, gt_nvs_v5]
   classifier: {with: default, without: no_classifier}
@@ -335,6 +344,7 @@ tables:                     # which variants fill which of the paper's tables (r
     verify: GaussNav + verification on arrival
     top1: GaussNav, predicted category only
     top2: GaussNav, two most probable categories
+    paper_match: GaussNav, i_max by matches (no goal-camera localization)
     object_score: GaussNav, inliers on the object, top 6 re-scored
     object_views: GaussNav, training and object-centred views
     uniform_prior: GaussNav, classifier without the goal prior
@@ -358,6 +368,7 @@ variants:                   # the paper's ablations: name -> overrides (README, 
   verify: {navigation: {verify: {enabled: true}}}          # beyond the paper: verify on arrival, fall back to the next-ranked candidate
   top1: {matching: {top_categories: 1}}                    # candidates of the predicted category only (the paper's use of the classifier)
   top2: {matching: {top_categories: 2}}                    # candidates of the two most probable categories
+  paper_match: {matching: {localize: {enabled: false}, rescore: {top_k: 2}}}   # the paper's i_max: the most matches (RANSAC inliers), no goal-camera localization
   object_score: {matching: {score: object_inliers, rescore: {top_k: 6}}}   # Omega: RANSAC inliers on the instance itself, six renders re-scored
   object_views: {renders: {view_source: both}}            # renders from the training views and from object-centred cameras in explored free space
   uniform_prior: {classifier: {predict: {prior: uniform}}} # the classifier's class-balanced output without the training objects' prior

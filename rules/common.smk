@@ -155,7 +155,8 @@ FEATURE_MATCHERS = ("disk_lightglue", "sift")  # matchers that read local featur
 
 
 def get_match_inputs(wildcards):
-    """Goal images and instances; the feature stores and renders for a feature matcher; the classifier's
+    """Goal images and instances; the feature stores and renders for a feature matcher (and the map when
+    it localizes the goal camera); the classifier's
     predictions when it is on; the instances' truth table for the oracle matcher (evaluation only)."""
     w = wildcards
     matching = variant_section(w.variant, "matching")
@@ -167,6 +168,8 @@ def get_match_inputs(wildcards):
         inputs["renders"] = stage_path("render_instances", w.split, w.scene, w.variant, "renders.h5")
         inputs["render_features"] = stage_path("render_features", w.split, w.scene, w.variant, "render_features.h5")
         inputs["goal_features"] = stage_path("goal_features", w.split, w.scene, w.variant, "goal_features.h5")
+        if matching["localize"]["enabled"]:
+            inputs["gaussians"] = stage_path("mapping", w.split, w.scene, w.variant, "gaussians.pt")
     if matching["use_classifier"]:
         inputs["predictions"] = stage_path("classify_goals", w.split, w.scene, w.variant, "goal_predictions.csv")
     if matching["matcher"] == "oracle":
@@ -177,7 +180,7 @@ def get_match_inputs(wildcards):
 def match_optional_args(wildcards, input):
     """The match command's options for the inputs :func:`get_match_inputs` chose."""
     flags = {"renders": "--renders", "render_features": "--render-features", "goal_features": "--goal-features",
-             "predictions": "--predictions", "oracle_table": "--oracle-table"}
+             "predictions": "--predictions", "oracle_table": "--oracle-table", "gaussians": "--gaussians"}
     return " ".join(f"{flag} {input[key]}" for key, flag in flags.items() if key in input.keys())
 
 

@@ -478,7 +478,7 @@ properties:
         default: {}
         description: the renders the full matcher re-scores
         properties:
-          top_k: {type: integer, minimum: 0, default: 2, description: "renders re-scored, best first pass first; 0 = all (the paper's exhaustive matching)"}
+          top_k: {type: integer, minimum: 0, default: 4, description: "renders re-scored, best first pass first; 0 = all (the paper's exhaustive matching)"}
           max_per_instance: {type: integer, minimum: 0, default: 1, description: "at most this many per instance; 0 = no limit"}
       lightglue:
         type: object
@@ -499,6 +499,20 @@ properties:
           threshold: {type: number, exclusiveMinimum: 0, default: 3.0, description: "pixels of the feature images, RANSAC threshold"}
           confidence: {type: number, exclusiveMinimum: 0, exclusiveMaximum: 1, default: 0.999}
           max_iters: {type: integer, minimum: 1, default: 2000}
+      localize:
+        type: object
+        additionalProperties: false
+        default: {}
+        description: "beyond the paper: localize the goal camera by PnP on the re-scored renders' depth, pick the candidate centred in the map's view from there (docs/matching.md)"
+        properties:
+          enabled: {type: boolean, default: true, description: "select by the localized view (false: i_max by Omega alone, the paper's rule; the paper_match variant)"}
+          min_inliers: {type: integer, minimum: 6, default: 12, description: "PnP RANSAC inliers a pose hypothesis needs"}
+          reprojection_px: {type: number, exclusiveMinimum: 0, default: 4.0, description: "px of the goal feature image, RANSAC reprojection threshold"}
+          max_iters: {type: integer, minimum: 1, default: 1000}
+          confidence: {type: number, exclusiveMinimum: 0, exclusiveMaximum: 1, default: 0.999}
+          resolution: {type: integer, minimum: 16, default: 96, description: "px, side of the square map render from each pose hypothesis"}
+          centre_sigma: {type: number, exclusiveMinimum: 0, default: 0.3, description: "centre weight of the visibility: a Gaussian of this x resolution px"}
+          min_visible: {type: number, minimum: 0, default: 1.0, description: "weighted pixels the best candidate needs; below, i_max by Omega decides"}
       score: {enum: [matches, inliers, object_inliers], default: inliers, description: "Omega(s): matched keypoints (the paper) | their RANSAC inliers | those inliers whose render keypoint lies on the instance (its object mask dilated by object_mask_dilate px)"}
       object_mask_dilate: {type: integer, minimum: 0, default: 4, description: "px of the renders' object masks added around the instance for score object_inliers"}
       min_score: {type: integer, minimum: 0, default: 0, description: "an episode whose best Omega is below this selects no instance (-1)"}

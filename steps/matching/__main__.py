@@ -4,14 +4,15 @@
         --out features.h5 [--extractor disk|sift] [--config-json JSON | --configfile YAML...] [--log FILE]
     python -m steps.matching match --goal-images goal_images.h5 --instances instances.h5 \\
         [--goal-features GF --renders renders.h5 --render-features RF] [--predictions goal_predictions.csv] \\
-        [--oracle-table T] --out-matches matches.csv --out-selections selections.csv \\
+        [--oracle-table T] [--gaussians gaussians.pt] --out-matches matches.csv --out-selections selections.csv \\
         [--summary summary.json] [--figure matches.png] [--config-json JSON | --configfile YAML...] [--log FILE]
 
 ``features`` reads ``matching.features`` (and ``matching.matcher`` when ``--extractor`` is not given);
 ``match`` reads ``seed`` and ``matching``. ``--matching-json`` deep-merges overrides over the
 section. ``--predictions`` is required with ``matching.use_classifier`` and refused without it
 (every instance is then a candidate). The oracle table is read by the ``oracle`` matcher only
-(evaluation). Exit status 2 on bad inputs or config; nothing is written then.
+(evaluation). ``--gaussians`` (the map) is required with ``matching.localize.enabled`` and a
+feature matcher, and refused otherwise. Exit status 2 on bad inputs or config; nothing is written then.
 """
 
 from __future__ import annotations
@@ -52,6 +53,7 @@ def _parser() -> argparse.ArgumentParser:
     m.add_argument("--render-features", type=Path, help="feature store of the renders")
     m.add_argument("--predictions", type=Path, help="goal_predictions.csv; without it every instance is a candidate")
     m.add_argument("--oracle-table", type=Path, help="evaluation only, oracle matcher: goal_object_id -> instance CSV")
+    m.add_argument("--gaussians", type=Path, help="gaussians.pt, the scene's map (matching.localize)")
     m.add_argument("--out-matches", type=Path, required=True)
     m.add_argument("--out-selections", type=Path, required=True)
     m.add_argument("--summary", type=Path, help="JSON of timings and counts")
@@ -83,7 +85,7 @@ def main(argv: list[str] | None = None) -> int:
                 raise ParamsError("config key 'seed' is missing (the match step reads seed and matching)")
             stage_config = {k: config[k] for k in ("seed", "matching") if k in config}
             inputs = MatchInputs(args.goal_images, args.instances, args.renders, args.goal_features,
-                                 args.render_features, args.predictions, args.oracle_table)
+                                 args.render_features, args.predictions, args.oracle_table, args.gaussians)
             match_scene(inputs, params, MatchOutputs(args.out_matches, args.out_selections, args.summary, args.figure),
                         int(config["seed"]), stage_config)
     except ERRORS as error:

@@ -1,4 +1,5 @@
-"""The match figure: for the first few episodes, the goal image beside the best render of the selected
+"""The match figure: for the first few episodes, the goal image, the map rendered from the localized
+goal camera (``matching.localize``; the selected instance outlined), the best render of the selected
 instance (its matches drawn, for the feature matchers) and of the runner-up instance."""
 
 from __future__ import annotations
@@ -7,6 +8,7 @@ from pathlib import Path
 
 import numpy as np
 
+from ..geometry import intrinsics
 from .inputs import image_stack
 from .matchers import FeatureMatcher, Matcher
 
@@ -14,11 +16,30 @@ MAX_EPISODES = 6
 MAX_LINES = 80
 
 
-def _best_render(rows, instance: int, score: str) -> int | None:
+def _best_render(rows, instance: int, score: str) -> tuple[int, str] | None:
+    """(render, its label) of ``instance``: the best re-scored one, else the best first-pass one."""
     scored = [r for r in rows if r.instance == instance and r.rescored]
-    if not scored:
+    if scored:
+        best = max(scored, key=lambda r: (r.omega(score), r.first_pass, -r.render))
+        return best.render, f"{score} {best.omega(score)}"
+    seen = [r for r in rows if r.instance == instance]
+    if not seen:
         return None
-    return max(scored, key=lambda r: (r.omega(score), r.first_pass, -r.render)).render
+    best = max(seen, key=lambda r: (r.first_pass, -r.render))
+    return best.render, f"first pass {best.first_pass}"
+
+
+def _localized_view(ax, matcher: FeatureMatcher, result) -> None:
+    """The map rendered from the localized goal camera, the selected instance's pixels outlined."""
+    e, m, loc = result.episode, result.match, result.match.localization
+    goal = matcher.goals.features(e.goal_index)
+    w, h = goal.image_size
+    k = intrinsics(int(w), int(h), float(matcher.goal_hfov[e.goal_index]))
+    colour, weight = matcher.localizer.view(loc.pose.w2c, k, int(w), [m.selection.instance])
+    ax.imshow(colour)
+    ax.contour(weight[..., 0], levels=[0.5], colors="yellow", linewidths=1.0)
+    ax.set_title(f"localized view: {loc.pose.inliers} PnP inliers, NCC {loc.agreement:.2f}\n"
+                 f"selected by {m.selected_by}", fontsize=8)
 
 
 def match_figure(path: Path, inputs, matcher: Matcher, results) -> None:
@@ -28,7 +49,7 @@ def match_figure(path: Path, inputs, matcher: Matcher, results) -> None:
     import matplotlib.pyplot as plt
 
     shown = results[:MAX_EPISODES]
-    fig, axes = plt.subplots(max(1, len(shown)), 3, figsize=(10, 3.2 * max(1, len(shown))), squeeze=False)
+    fig, axes = plt.subplots(max(1, len(shown)), 4, figsize=(13, 3.2 * max(1, len(shown))), squeeze=False)
     for ax in axes.flat:
         ax.axis("off")
     feature = isinstance(matcher, FeatureMatcher)
@@ -43,18 +64,19 @@ def match_figure(path: Path, inputs, matcher: Matcher, results) -> None:
             if renders is None or m.selection.instance < 0:
                 row_axes[1].set_title(f"selected {m.selection.instance}", fontsize=8)
                 continue
-            ranked = sorted({r.instance for r in m.rows if r.rescored},
-                            key=lambda i: -max(r.omega(score) for r in m.rows if r.instance == i and r.rescored))
-            others = [i for i in ranked if i != m.selection.instance]
-            for ax, instance, label in ((row_axes[1], m.selection.instance, "selected"),
-                                        (row_axes[2], others[0] if others else None, "runner-up")):
-                if instance is None:
+            if m.localization is not None:
+                _localized_view(row_axes[1], matcher, result)
+            ranking = m.ranked()
+            others = [i for i in ranking if i != m.selection.instance]
+            for ax, instance, label in ((row_axes[2], m.selection.instance, "selected"),
+                                        (row_axes[3], others[0] if others else None, "runner-up")):
+                best = None if instance is None else _best_render(m.rows, instance, score)
+                if best is None:
                     continue
-                render = _best_render(m.rows, instance, score)
+                render, value = best
                 image = renders[render]
                 ax.imshow(image)
-                omega = max(r.omega(score) for r in m.rows if r.instance == instance and r.rescored)
-                ax.set_title(f"{label}: instance {instance}, render {render}, {score} {omega}", fontsize=8)
+                ax.set_title(f"{label}: instance {instance}, render {render}, {value}", fontsize=8)
                 if label == "selected":
                     _draw_matches(ax, matcher, e.goal_index, render, goal.shape, image.shape)
     if renders is not None:

@@ -101,6 +101,24 @@ def read_render_object_masks(path: Path | str, dilate: int) -> np.ndarray:
     return masks
 
 
+def read_goal_thumbnails(path: Path | str, size: int) -> np.ndarray:
+    """float32 [G, size, size, 3] in [0, 1]: every goal image resized (area) to ``size`` px square."""
+    with image_stack(path, "goals") as stack:
+        return np.stack([cv2.resize(stack[g], (size, size), interpolation=cv2.INTER_AREA).astype(np.float32) / 255.0
+                         for g in range(len(stack))]) if len(stack) else np.zeros((0, size, size, 3), np.float32)
+
+
+def read_render_geometry(path: Path | str) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(float32 [R, H, W] depth in metres, float64 [R, 4, 4] habitat c2w, float64 [3, 3] intrinsics) of
+    every render of a renders file."""
+    try:
+        renders = read_renders(path, images=("depth",))
+    except RendersFileError as error:
+        raise MatchingInputError(str(error)) from error
+    return np.asarray(renders.depth, np.float32), np.asarray(renders.c2w, np.float64), np.asarray(renders.intrinsics,
+                                                                                                    np.float64)
+
+
 def read_render_instances(path: Path | str) -> np.ndarray:
     """int64 [R]: the instance id of every render of a renders file."""
     try:
@@ -119,6 +137,7 @@ class GoalSet:
     goal_index: np.ndarray  # int64 [E], row of the goal image of each episode
     image_count: int  # G
     scene: str | None  # the file's scene
+    hfov: np.ndarray  # float64 [G], degrees: the goal cameras' horizontal field of view
 
 
 def read_goal_set(path: Path | str) -> GoalSet:
@@ -127,7 +146,8 @@ def read_goal_set(path: Path | str) -> GoalSet:
     except GoalImagesFileError as error:
         raise MatchingInputError(str(error)) from error
     return GoalSet(list(goals.goal_object_id), np.asarray(goals.goal_image_id, np.int64), list(goals.episode_ids),
-                   np.asarray(goals.episode_goal_index, np.int64), len(goals), goals.scene or None)
+                   np.asarray(goals.episode_goal_index, np.int64), len(goals), goals.scene or None,
+                   np.asarray(goals.hfov, np.float64))
 
 
 @dataclass

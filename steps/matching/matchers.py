@@ -20,9 +20,11 @@ from typing import Protocol
 import numpy as np
 from torch import Tensor
 
+from ..device import resolve_device
+from ..geometry import intrinsics
 from .feature_store import FeatureStore
 from .first_pass import first_pass_matches, normalized
-from ..device import resolve_device
+from .localize import GoalLocalizer, Localization
 from .pairs import LightGlueScorer, SiftScorer, fundamental_inlier_mask, points_on_mask
 from .params import MatchingParams
 from .selection import (
@@ -30,6 +32,7 @@ from .selection import (
     RenderRow,
     Selection,
     rank_instances,
+    rank_by_visibility,
     rescore_choice,
     select_instance,
 )
@@ -60,6 +63,8 @@ class EpisodeMatch:
     status: str
     goal_keypoints: int  # -1 where no features are used
     ranking: tuple[int, ...] = ()  # candidate instances best first (feature matchers); see ranked()
+    localization: Localization | None = None  # the goal camera's pose and the candidates' visibility (matching.localize)
+    selected_by: str = ""  # "localization" | "matches" (feature matchers); "" otherwise
 
     def ranked(self) -> list[int]:
         """Instances best first, i_max first (a verifying agent's fallbacks); [] when none was selected."""
@@ -83,11 +88,20 @@ class FeatureMatcher:
     """First pass over every candidate render, full matcher on the chosen few, i_max."""
 
     def __init__(self, params: MatchingParams, goals: FeatureStore, renders: FeatureStore,
-                 render_instances: np.ndarray, seed: int, object_masks: np.ndarray | None = None):
+                 render_instances: np.ndarray, seed: int, object_masks: np.ndarray | None = None,
+                 localizer: GoalLocalizer | None = None, goal_thumbnails: np.ndarray | None = None,
+                 goal_hfov: np.ndarray | None = None):
         """``object_masks`` (bool [R, H, W], the stored renders' pixels of their instance) are needed
-        for ``score: object_inliers``."""
+        for ``score: object_inliers``; ``localizer``, ``goal_thumbnails`` (float32 [G, S, S, 3], the
+        goal images at the localizer's resolution) and ``goal_hfov`` (degrees [G]) for
+        ``localize.enabled``."""
         if params.score == "object_inliers" and object_masks is None:
             raise ValueError("matching.score object_inliers needs the renders' object masks")
+        if params.localize.enabled and (localizer is None or goal_thumbnails is None or goal_hfov is None):
+            raise ValueError("matching.localize.enabled needs a localizer, the goal thumbnails and the goal hfov")
+        self.localizer = localizer
+        self.goal_thumbnails = goal_thumbnails
+        self.goal_hfov = goal_hfov
         self.object_masks = object_masks
         self.name = params.matcher
         self.params = params
@@ -127,14 +141,15 @@ class FeatureMatcher:
         rows = [RenderRow(r, i, int(first_pass_matches(goal_unit, self.unit_descriptors(r), p.first_pass.ratio,
                                                        p.first_pass.mutual).shape[0]))
                 for r, i in renders]
+        correspondences = []  # (render, world points [M, 3], goal pixels [M, 2]) of the re-scored pairs
         for k in rescore_choice(rows, p.rescore.top_k, p.rescore.max_per_instance):
             row = rows[k]
             render = self.renders.features(row.render)
             pairs = self.scorer(goal, render)  # [M, 2]
             row.matches = int(pairs.shape[0])
             row.rescored = True
+            points = render.keypoints[pairs[:, 1]]  # [M, 2] (x, y) in the render's feature image
             if p.computes_inliers:
-                points = render.keypoints[pairs[:, 1]]  # [M, 2] (x, y) in the render's feature image
                 inlier = fundamental_inlier_mask(goal.keypoints[pairs[:, 0]], points, p.geometry, seed=self.seed)
                 row.inliers = int(inlier.sum())
                 if self.object_masks is not None:
@@ -142,11 +157,38 @@ class FeatureMatcher:
                     w, h = (int(v) for v in self.renders.image_size[row.render])
                     on = points_on_mask(points, mask, (mask.shape[1] / w, mask.shape[0] / h))
                     row.object_inliers = int((inlier & on).sum())
+            if self.localizer is not None and len(pairs):
+                world, valid = self.localizer.lift(row.render, points, self.renders.image_size[row.render])
+                correspondences.append((row.render, world[valid], goal.keypoints[pairs[valid, 0]] + 0.5))
         selection = select_instance(rows, p.score)
         if selection.instance != NO_INSTANCE and selection.best < p.min_score:
             return EpisodeMatch(Selection(NO_INSTANCE, selection.best, selection.second), rows, BELOW_MIN_SCORE,
                                 len(goal))
-        return EpisodeMatch(selection, rows, OK, len(goal), tuple(rank_instances(rows, p.score, selection.instance)))
+        ranking = rank_instances(rows, p.score, selection.instance)
+        localization, selected_by = None, "matches"
+        if self.localizer is not None:
+            w, h = goal.image_size
+            k_goal = intrinsics(int(w), int(h), float(self.goal_hfov[episode.goal_index]))
+            localization = self.localizer.localize(self.goal_thumbnails[episode.goal_index], k_goal, int(w),
+                                                   correspondences, list(episode.candidates))
+            if localization is not None:
+                by_view = rank_by_visibility(localization.visibility, p.localize.min_visible)
+                if by_view:
+                    ranking = by_view + [i for i in ranking if i not in by_view]
+                    selection = selection_of(rows, p.score, ranking[0])
+                    selected_by = "localization"
+        return EpisodeMatch(selection, rows, OK, len(goal), tuple(ranking), localization, selected_by)
+
+
+def selection_of(rows: list[RenderRow], score: str, instance: int) -> Selection:
+    """The selection of ``instance`` with its best Omega and the best Omega of the other instances
+    (-1 where none was re-scored)."""
+    omega: dict[int, int] = {}
+    for row in rows:
+        if row.rescored:
+            omega[row.instance] = max(omega.get(row.instance, -1), row.omega(score))
+    others = [v for i, v in omega.items() if i != instance]
+    return Selection(instance, omega.get(instance, -1), max(others) if others else -1)
 
 
 class RandomMatcher:

@@ -78,6 +78,20 @@ class GeometryParams:
 
 
 @dataclass(frozen=True)
+class LocalizeParams:
+    """Goal localization by the goal camera's pose (steps/matching/localize.py; beyond the paper)."""
+
+    enabled: bool  # select by the localized goal camera's view (False: i_max by Omega alone, the paper)
+    min_inliers: int  # PnP RANSAC inliers a pose hypothesis needs
+    reprojection_px: float  # pixels of the goal feature image, RANSAC reprojection threshold
+    max_iters: int  # RANSAC iterations at most
+    confidence: float  # RANSAC confidence
+    resolution: int  # px, side of the square map render from a hypothesis (colour check, visibility)
+    centre_sigma: float  # the visibility's centre weight: a Gaussian of this x resolution px
+    min_visible: float  # weighted pixels the best candidate needs; below, i_max by Omega decides
+
+
+@dataclass(frozen=True)
 class MatchingParams:
     """Goal image vs per-instance renders: features, first pass, re-scoring and the selection i_max."""
 
@@ -88,6 +102,7 @@ class MatchingParams:
     lightglue: LightGlueParams
     sift_ratio: float  # Lowe's ratio of the sift matcher (OpenCV brute force, 2 nearest neighbours)
     geometry: GeometryParams
+    localize: LocalizeParams
     score: Literal["matches", "inliers", "object_inliers"]  # Omega(s): raw matched keypoints, RANSAC inliers, or the inliers on the instance
     object_mask_dilate: int  # px the renders' object masks grow by for score object_inliers
     min_score: int  # an episode whose best Omega is below this selects no instance (-1)

@@ -23,6 +23,8 @@ from tqdm import tqdm
 from ..atomic import atomic_path
 from ..device import resolve_device
 from ..instances import read_instances
+from ..mapping.checkpoint import load_checkpoint
+from ..renders.render import MapTensors
 from ..params import as_dict
 from .feature_store import FeatureStore, read_features, write_features
 from .features import extractor_params, make_extractor, resize_to_max_side
@@ -33,9 +35,12 @@ from .inputs import (
     read_goal_set,
     read_oracle_table,
     read_predictions,
+    read_goal_thumbnails,
+    read_render_geometry,
     read_render_instances,
     read_render_object_masks,
 )
+from .localize import GoalLocalizer
 from .matchers import (
     Episode,
     EpisodeMatch,
@@ -53,7 +58,9 @@ MATCH_COLUMNS = ("scene", "episode_id", "goal_index", "instance", "render", "fir
                  "rescored", "object_inliers")
 SELECTION_COLUMNS = ("scene", "episode_id", "goal_index", "goal_image_id", "predicted_category", "category",
                      "candidates", "candidate_instances", "candidate_renders", "rescored", "goal_keypoints",
-                     "selected_instance", "best_matches", "second_matches", "seconds", "status", "ranking")
+                     "selected_instance", "best_matches", "second_matches", "seconds", "status", "ranking",
+                     "selected_by", "pose_hypotheses", "pose_inliers", "pose_agreement", "goal_camera_x", "goal_camera_y",
+                     "goal_camera_z", "selected_visibility")
 
 
 # ----------------------------------------------------------------------------- features
@@ -94,6 +101,7 @@ class MatchInputs:
     render_features: Path | None = None
     predictions: Path | None = None  # goal_predictions.csv; None = classifier off (all instances)
     oracle_table: Path | None = None  # evaluation only, for the oracle matcher
+    gaussians: Path | None = None  # gaussians.pt (the map); needed by matching.localize
 
 
 @dataclass
@@ -139,7 +147,11 @@ def _episodes(goals: GoalSet, predictions: dict | None, categories: dict[int, st
 
 
 def build_matcher(params: MatchingParams, inputs: MatchInputs, goals: GoalSet, scene: str, seed: int,
-                  categories: dict[int, str]) -> Matcher:
+                  categories: dict[int, str], members: dict[int, np.ndarray] | None = None) -> Matcher:
+    """The configured matcher; ``members`` (instance -> Gaussian indices) are needed by ``localize``."""
+    if params.extractor is None and inputs.gaussians is not None:
+        raise MatchingInputError(f"{inputs.gaussians}: the map is read by the feature matchers' localization only "
+                                 f"(matcher {params.matcher!r})")
     if params.matcher == "oracle":
         if inputs.oracle_table is None:
             raise MatchingInputError("the oracle matcher needs --oracle-table (goal_object_id -> true instance)")
@@ -165,7 +177,35 @@ def build_matcher(params: MatchingParams, inputs: MatchInputs, goals: GoalSet, s
         log.warning("goal and render features were extracted with different parameters: %s vs %s",
                     goal_store.attrs.get("extractor_params"), render_store.attrs.get("extractor_params"))
     masks = read_render_object_masks(inputs.renders, params.object_mask_dilate) if params.score == "object_inliers" else None
-    return FeatureMatcher(params, goal_store, render_store, render_instances, seed, masks)
+    if not params.localize.enabled:
+        if inputs.gaussians is not None:
+            raise MatchingInputError(f"{inputs.gaussians}: the map is read by matching.localize only (it is off)")
+        return FeatureMatcher(params, goal_store, render_store, render_instances, seed, masks)
+    if inputs.gaussians is None:
+        raise MatchingInputError("matching.localize.enabled needs --gaussians (the scene's gaussians.pt); set "
+                                 "matching.localize.enabled false to select by matches alone")
+    if members is None:
+        raise ValueError("matching.localize needs the instances' members (build_matcher(..., members=...))")
+    localizer = build_localizer(params, inputs, members, seed)
+    return FeatureMatcher(params, goal_store, render_store, render_instances, seed, masks, localizer,
+                          read_goal_thumbnails(inputs.goal_images, params.localize.resolution), goals.hfov)
+
+
+def build_localizer(params: MatchingParams, inputs: MatchInputs, members: dict[int, np.ndarray],
+                    seed: int) -> GoalLocalizer:
+    """The goal localizer of one scene: the map's Gaussians, the instances' members, the renders' depth."""
+    device = resolve_device(params.device, "matching.device")
+    try:
+        gaussians = load_checkpoint(inputs.gaussians, device)
+    except (OSError, KeyError, RuntimeError, ValueError) as error:
+        raise MatchingInputError(f"{inputs.gaussians}: cannot read the map checkpoint: {error}") from error
+    tensors = MapTensors.from_gaussians(gaussians, device)
+    largest = max((int(m.max()) for m in members.values() if len(m)), default=-1)
+    if largest >= len(tensors):
+        raise MatchingInputError(f"{inputs.instances}: member index {largest} but {inputs.gaussians} holds "
+                                 f"{len(tensors)} Gaussians (instances of another map?)")
+    depth, c2w, k = read_render_geometry(inputs.renders)
+    return GoalLocalizer(params.localize, tensors, members, depth, c2w, k, seed)
 
 
 def match_episodes(matcher: Matcher, episodes: list[tuple[Episode, str]], goals: GoalSet) -> list[EpisodeResult]:
@@ -187,11 +227,15 @@ def match_table(scene: str, results: list[EpisodeResult]) -> pd.DataFrame:
 def selection_table(scene: str, results: list[EpisodeResult]) -> pd.DataFrame:
     rows = []
     for r in results:
-        e, m = r.episode, r.match
+        e, m, loc = r.episode, r.match, r.match.localization
+        pose = (loc.hypotheses, loc.pose.inliers, round(loc.agreement, 6), *np.round(loc.pose.position, 6).tolist(),
+                round(loc.visibility.get(m.selection.instance, 0.0), 4)) if loc is not None \
+            else (0, 0, np.nan, np.nan, np.nan, np.nan, np.nan)
         rows.append((scene, e.episode_id, e.goal_index, r.goal_image_id, r.predicted_category, e.category,
                      len(e.candidates), ";".join(str(i) for i in e.candidates), len(m.rows),
                      sum(row.rescored for row in m.rows), m.goal_keypoints, m.selection.instance, m.selection.best,
-                     m.selection.second, round(r.seconds, 6), m.status, ";".join(str(i) for i in m.ranked())))
+                     m.selection.second, round(r.seconds, 6), m.status, ";".join(str(i) for i in m.ranked()),
+                     m.selected_by, *pose))
     return pd.DataFrame(rows, columns=list(SELECTION_COLUMNS))
 
 
@@ -212,7 +256,8 @@ def match_scene(inputs: MatchInputs, params: MatchingParams, outputs: MatchOutpu
     predictions = read_predictions(inputs.predictions, scene or goals.scene) if inputs.predictions else None
     episodes = _episodes(goals, predictions, categories, params.candidate_fallback, inputs.predictions,
                          params.top_categories)
-    matcher = build_matcher(params, inputs, goals, scene, seed, categories)
+    members = {inst.id: inst.members for inst in instance_set.instances}
+    matcher = build_matcher(params, inputs, goals, scene, seed, categories, members)
     start = time.perf_counter()
     if isinstance(matcher, FeatureMatcher):
         matcher.prepare()

@@ -119,3 +119,10 @@ def rank_instances(rows: list[RenderRow], score: str, selected: int) -> list[int
         best[row.instance] = (max(current[0], omega), max(current[1], row.first_pass))
     others = sorted((i for i in best if i != selected), key=lambda i: (-best[i][0], -best[i][1], i))
     return [selected, *others]
+
+
+def rank_by_visibility(visibility: dict[int, float], min_visible: float) -> list[int]:
+    """Instances whose visibility in the localized goal view is at least ``min_visible``, most
+    visible first (ties: the lower id); empty when none is (the selection then falls back to Omega)."""
+    seen = [i for i, v in visibility.items() if v >= min_visible]
+    return sorted(seen, key=lambda i: (-visibility[i], i))

@@ -1,0 +1,192 @@
+"""Goal localization by the goal camera's pose (beyond the paper; ``matching.localize``).
+
+Picking the instance with the most matched keypoints fails where instances are copies of one
+model in one room: the goal image's matches land on the room around the object, and every
+candidate's renders see that room. The renders carry depth, though, so the matches of a re-scored
+render are 2D (goal image) - 3D (world) correspondences:
+
+1. Lift each re-scored pair's render keypoints with the render's depth to world points
+   (:func:`lift_render_points`).
+2. Solve the goal camera's pose by PnP + RANSAC (OpenCV EPnP, then Levenberg-Marquardt on the
+   inliers), once on all pairs pooled and once per pair (:func:`solve_goal_pose`). Rooms with the
+   same repetitive wall texture give large, self-consistent but wrong inlier sets, so the
+   hypotheses are not ranked by inliers:
+3. Render the Semantic Gaussian map from every hypothesis and keep the one whose colour agrees best
+   with the goal image (normalised cross-correlation at ``resolution`` px; :func:`colour_agreement`).
+4. In that render, composite the candidates' member weights (one feature channel per candidate,
+   occlusion by every other Gaussian included, as ``steps.renders.render`` does for one instance)
+   and weight the pixels by a centred Gaussian (goal images aim at their object, with jitter):
+   the candidate with the largest weighted visibility is the goal (:func:`candidate_visibility`).
+
+Camera conventions: renders store habitat camera-to-world poses (+y up, looking along -z); PnP
+and the rasterizer work in OpenCV axes (+y down, looking along +z), converted by
+``steps.geometry.c2w_habitat_to_w2c_opencv``. Pixel centres sit at integer + 0.5, the pinhole
+``steps.geometry.intrinsics`` has its principal point at (W/2, H/2).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import cv2
+import numpy as np
+import torch
+
+from ..geometry import c2w_habitat_to_w2c_opencv
+from ..raster import Camera, RasterSettings, rasterize
+from ..renders.render import MEMBER_LOGIT, MapTensors
+from .params import LocalizeParams
+
+SETTINGS = RasterSettings(with_stats=False)
+MIN_PNP_POINTS = 6  # EPnP needs at least 4; RANSAC with fewer than 6 is meaningless
+
+
+@dataclass(frozen=True)
+class PoseHypothesis:
+    w2c: np.ndarray  # float64 [4, 4], OpenCV world-to-camera of the goal camera
+    inliers: int  # RANSAC inliers of PnP
+    source: int  # render row whose matches gave it; -1 = all re-scored pairs pooled
+
+    @property
+    def position(self) -> np.ndarray:
+        """float64 [3]: the goal camera's centre in the world (metres)."""
+        return -self.w2c[:3, :3].T @ self.w2c[:3, 3]
+
+
+@dataclass(frozen=True)
+class Localization:
+    """The chosen pose hypothesis and each candidate's visibility in the map rendered from it."""
+
+    pose: PoseHypothesis
+    agreement: float  # colour NCC of the map's render and the goal image, in [-1, 1]
+    hypotheses: int  # hypotheses tried
+    visibility: dict[int, float]  # candidate instance -> centre-weighted visible member weight (pixels)
+
+
+def lift_render_points(points: np.ndarray, feature_size: tuple[int, int], depth: np.ndarray, intrinsics: np.ndarray,
+                       c2w: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """World points of render keypoints. ``points`` float [M, 2] (x, y) in the render's feature image
+    of ``feature_size`` (W, H); ``depth`` float [H, W] (metres along the camera axis, 0 = none) with
+    pinhole ``intrinsics`` [3, 3]; ``c2w`` habitat camera-to-world [4, 4]. Returns (float64 [M, 3]
+    world points, bool [M] valid: the keypoint's depth pixel has depth)."""
+    h, w = depth.shape
+    scale = np.array([w / feature_size[0], h / feature_size[1]])
+    pixel = np.floor(np.asarray(points, np.float64) * scale).astype(np.int64)  # [M, 2] depth pixel (col, row)
+    pixel[:, 0] = np.clip(pixel[:, 0], 0, w - 1)
+    pixel[:, 1] = np.clip(pixel[:, 1], 0, h - 1)
+    z = depth[pixel[:, 1], pixel[:, 0]].astype(np.float64)  # [M]
+    x = (pixel[:, 0] + 0.5 - intrinsics[0, 2]) / intrinsics[0, 0] * z
+    y = (pixel[:, 1] + 0.5 - intrinsics[1, 2]) / intrinsics[1, 1] * z
+    camera = np.stack([x, y, z, np.ones_like(z)], axis=1)  # [M, 4] OpenCV camera
+    c2w_cv = np.linalg.inv(c2w_habitat_to_w2c_opencv(np.asarray(c2w, np.float64)))
+    return (camera @ c2w_cv.T)[:, :3], z > 0
+
+
+def solve_goal_pose(world: np.ndarray, pixels: np.ndarray, intrinsics: np.ndarray, params: LocalizeParams,
+                    seed: int, source: int = -1) -> PoseHypothesis | None:
+    """The goal camera's pose from world points [M, 3] seen at goal pixels [M, 2] (continuous, pixel
+    centres at + 0.5) of a pinhole ``intrinsics`` [3, 3]; None below ``min_inliers``. Seeded."""
+    if world.shape[0] < max(MIN_PNP_POINTS, params.min_inliers):
+        return None
+    world = np.ascontiguousarray(world, np.float64)
+    pixels = np.ascontiguousarray(pixels, np.float64)
+    k = np.asarray(intrinsics, np.float64)
+    cv2.setRNGSeed(int(seed) & 0x7FFFFFFF)
+    ok, rvec, tvec, inliers = cv2.solvePnPRansac(world, pixels, k, None, iterationsCount=params.max_iters,
+                                                 reprojectionError=params.reprojection_px,
+                                                 confidence=params.confidence, flags=cv2.SOLVEPNP_EPNP)
+    if not ok or inliers is None or len(inliers) < params.min_inliers:
+        return None
+    keep = inliers[:, 0]
+    rvec, tvec = cv2.solvePnPRefineLM(world[keep], pixels[keep], k, None, rvec, tvec)
+    rotation, _ = cv2.Rodrigues(rvec)
+    w2c = np.eye(4)
+    w2c[:3, :3] = rotation
+    w2c[:3, 3] = tvec.reshape(3)
+    return PoseHypothesis(w2c, int(len(keep)), source)
+
+
+def centre_weights(size: int, sigma: float) -> np.ndarray:
+    """float32 [size, size]: a Gaussian of ``sigma`` x size pixels about the image centre, 1 there."""
+    centres = np.arange(size) + 0.5 - size / 2.0
+    r2 = centres[None, :] ** 2 + centres[:, None] ** 2
+    return np.exp(-r2 / (2.0 * (sigma * size) ** 2)).astype(np.float32)
+
+
+def colour_agreement(render: np.ndarray, goal: np.ndarray) -> float:
+    """Normalised cross-correlation of two float colour images [H, W, 3] (all channels pooled)."""
+    a = render - render.mean()
+    b = goal - goal.mean()
+    denominator = float(np.sqrt((a * a).sum() * (b * b).sum()))
+    return float((a * b).sum() / denominator) if denominator > 0 else 0.0
+
+
+class GoalLocalizer:
+    """Localizes goal cameras in one scene's map and scores candidate instances there."""
+
+    def __init__(self, params: LocalizeParams, tensors: MapTensors, members: dict[int, np.ndarray],
+                 render_depth: np.ndarray, render_c2w: np.ndarray, render_intrinsics: np.ndarray, seed: int):
+        """``members``: instance id -> its Gaussians' indices; ``render_depth`` float [R, H, W],
+        ``render_c2w`` [R, 4, 4] (habitat), ``render_intrinsics`` [3, 3]: the stored renders'."""
+        self.params = params
+        self.tensors = tensors
+        self.members = members
+        self.depth = render_depth
+        self.c2w = render_c2w
+        self.intrinsics = render_intrinsics
+        self.seed = seed
+        self.weights = centre_weights(params.resolution, params.centre_sigma).astype(np.float64)  # [S, S]
+
+    def lift(self, render: int, points: np.ndarray, feature_size: tuple[int, int]) -> tuple[np.ndarray, np.ndarray]:
+        return lift_render_points(points, feature_size, self.depth[render], self.intrinsics, self.c2w[render])
+
+    @torch.no_grad()
+    def view(self, w2c: np.ndarray, goal_intrinsics: np.ndarray, goal_width: int,
+             candidates: list[int]) -> tuple[np.ndarray, np.ndarray]:
+        """The map from ``w2c`` at ``resolution`` px square: (float32 [S, S, 3] colour in [0, 1],
+        float32 [S, S, C] each candidate's composited member weight)."""
+        s = self.params.resolution
+        k = np.asarray(goal_intrinsics, np.float64) * (s / goal_width)
+        k[2, 2] = 1.0
+        n = len(self.tensors)
+        device = self.tensors.means.device
+        logits = torch.full((n, len(candidates) + 1), -MEMBER_LOGIT, dtype=torch.float32, device=device)  # [N, C + 1]
+        logits[:, -1] = MEMBER_LOGIT  # the last channel: every Gaussian that is no candidate's
+        for channel, instance in enumerate(candidates):
+            index = torch.as_tensor(np.asarray(self.members[instance], np.int64), device=device)
+            logits[index, -1] = -MEMBER_LOGIT
+            logits[index, channel] = MEMBER_LOGIT
+        cam = Camera(torch.as_tensor(k, dtype=torch.float32, device=device),
+                     torch.as_tensor(w2c, dtype=torch.float32, device=device), s, s)
+        t = self.tensors
+        out = rasterize(t.means, t.log_radii, t.logit_opacities, t.colours, cam, logits, settings=SETTINGS)
+        return out.colour.clamp(0.0, 1.0).cpu().numpy(), out.semantics[..., :-1].cpu().numpy()
+
+    def render(self, w2c: np.ndarray, goal_intrinsics: np.ndarray, goal_width: int,
+               candidates: list[int]) -> tuple[np.ndarray, np.ndarray]:
+        """(float32 [S, S, 3] colour of :meth:`view`, float64 [C] each candidate's centre-weighted
+        member weight: its visibility, in weighted pixels)."""
+        colour, weight = self.view(w2c, goal_intrinsics, goal_width, candidates)
+        visible = (weight.astype(np.float64) * self.weights[..., None]).sum(axis=(0, 1))  # [C]
+        return colour, visible
+
+    def localize(self, goal_small: np.ndarray, goal_intrinsics: np.ndarray, goal_width: int,
+                 correspondences: list[tuple[int, np.ndarray, np.ndarray]], candidates: list[int]) -> Localization | None:
+        """``goal_small`` float32 [S, S, 3] in [0, 1] (the goal image at ``resolution``);
+        ``goal_intrinsics`` [3, 3] of the goal feature image of width ``goal_width``;
+        ``correspondences``: (render row, world points [M, 3], goal pixels [M, 2]) per re-scored pair.
+        None when no hypothesis reaches ``min_inliers``."""
+        if not correspondences or not candidates:
+            return None
+        sets = [(-1, np.concatenate([c[1] for c in correspondences]), np.concatenate([c[2] for c in correspondences]))]
+        if len(correspondences) > 1:
+            sets += correspondences
+        hypotheses = [h for source, world, pixels in sets
+                      if (h := solve_goal_pose(world, pixels, goal_intrinsics, self.params, self.seed, source)) is not None]
+        best: Localization | None = None
+        for h in hypotheses:
+            colour, visible = self.render(h.w2c, goal_intrinsics, goal_width, candidates)
+            agreement = colour_agreement(colour, goal_small)
+            if best is None or agreement > best.agreement:
+                best = Localization(h, agreement, len(hypotheses), dict(zip(candidates, visible.tolist())))
+        return best
