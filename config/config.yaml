@@ -192,7 +192,7 @@ grounding:                  # the selected instance -> a 3D goal (steps/groundin
 
 renders:                    # per-instance renders with novel view synthesis (docs/renders.md)
   views_per_instance: 3     # best training views per instance (the paper: 3)
-  view_source: training     # training (the paper) | object_centred | both
+  view_source: both         # training (the paper; the training_views variant) | object_centred | both: object-centred views localize goal cameras better
   width: 240                # px; 120x160 is useless for matching, 240x320 the knee (issue 19's probe)
   height: 320
   hfov: 0                   # degrees; 0 = the observation store's (the training frames')
@@ -282,12 +282,13 @@ matching:                   # goal image vs per-instance renders: match tables a
     resolution: 96          # px, square map render from each hypothesis: colour check against the goal image, visibility
     centre_sigma: 0.3       # visibility weight: a Gaussian of 0.3 x resolution px about the centre
     min_visible: 1.0        # weighted pixels the best candidate needs (else i_max by Omega)
+    prior_power: 0.0        # rank by visibility x p(category)^this (0: visibility alone)
   score: inliers            # Omega: matches (the paper) | inliers (RANSAC F; better in bench_matching)
   object_mask_dilate: 4     # px around the renders' object masks, for score object_inliers
   min_score: 0              # best Omega below this selects no instance
   candidate_fallback: next_category   # predicted category without instances: none | next_category | all
-  top_categories: 3         # candidates: instances of the k most probable categories (1 = the paper: the predicted one; the top1 variant)
-  use_classifier: true      # candidates: the predicted category's instances (false: all; the w.o. classifier ablation)
+  top_categories: 3         # with use_classifier: instances of the k most probable categories (1 = the paper: the predicted one; the top1 variant)
+  use_classifier: false     # candidates: every instance (true: the classifier's top_categories; the classifier variant); with localize, all candidates win
   device: auto              # DISK + LightGlue: auto (cuda when present) | cpu | cuda
 
 navmap:                     # bird's-eye navigation map from the Semantic Gaussians (docs/navigation.md)
@@ -327,10 +328,10 @@ navigation:                 # the GaussNav agent (docs/navigation.md)
 tables:                     # which variants fill which of the paper's tables (results/<split>/tables/)
   reference: default        # rows are compared (paired, same episodes) with this variant
   main: [default, gt_match, gt_goal]
-  ablations: [default, paper_match, no_classifier, top1, uniform_prior, no_match, no_nvs, sift, gt_match, gt_goal, noisy_seg, verify]
+  ablations: [default, paper_match, training_views, classifier, top1, uniform_prior, no_match, no_nvs, sift, gt_match, gt_goal, noisy_seg, verify]
   error_analysis: [default, gt_match, gt_goal]
   nvs: [no_nvs, gt_nvs_1, nvs_h3, nvs_h5, default, nvs_v5, gt_nvs_h3, gt_nvs_h5, gt_nvs_v3, gt_nvs_v5]
-  classifier: {with: default, without: no_classifier}
+  classifier: {with: classifier, without: default}
   instances: [default, noisy_seg]
   labels:
     default: GaussNav
@@ -346,8 +347,9 @@ tables:                     # which variants fill which of the paper's tables (r
     top2: GaussNav, two most probable categories
     paper_match: GaussNav, i_max by matches (no goal-camera localization)
     object_score: GaussNav, inliers on the object, top 6 re-scored
-    object_views: GaussNav, training and object-centred views
-    uniform_prior: GaussNav, classifier without the goal prior
+    training_views: GaussNav, training views only (no object-centred views)
+    classifier: GaussNav, candidates of the three most probable categories
+    uniform_prior: GaussNav, classifier (top 3) without the goal prior
     gt_nvs_1: GT original n_v=1
     nvs_h3: horizontal n_v=3
     nvs_h5: horizontal n_v=5
@@ -359,19 +361,20 @@ tables:                     # which variants fill which of the paper's tables (r
 
 variants:                   # the paper's ablations: name -> overrides (README, "Variants"); a variant
                             # recomputes only the stages whose keys it changes and reuses the rest
-  no_classifier: {matching: {use_classifier: false}}      # every instance is a candidate
+  no_classifier: {matching: {use_classifier: false}}      # every instance is a candidate (as in the default: the paper's name of it)
+  classifier: {matching: {use_classifier: true}}           # candidates of the classifier's three most probable categories
   no_match: {matching: {matcher: random}}                  # a random instance of the predicted category
   no_nvs: {renders: {nvs: {n_v: 1}}}                       # training views only
   sift: {matching: {matcher: sift}}                        # OpenCV SIFT + ratio test
   gt_match: {matching: {matcher: oracle}}                  # the true instance (evaluation only)
   gt_goal: {grounding: {source: oracle_goal}}              # the true object's box ("perfect goal localization")
   verify: {navigation: {verify: {enabled: true}}}          # beyond the paper: verify on arrival, fall back to the next-ranked candidate
-  top1: {matching: {top_categories: 1}}                    # candidates of the predicted category only (the paper's use of the classifier)
-  top2: {matching: {top_categories: 2}}                    # candidates of the two most probable categories
+  top1: {matching: {use_classifier: true, top_categories: 1}}   # candidates of the predicted category only (the paper's use of the classifier)
+  top2: {matching: {use_classifier: true, top_categories: 2}}   # candidates of the two most probable categories
   paper_match: {matching: {localize: {enabled: false}, rescore: {top_k: 2}}}   # the paper's i_max: the most matches (RANSAC inliers), no goal-camera localization
   object_score: {matching: {score: object_inliers, rescore: {top_k: 6}}}   # Omega: RANSAC inliers on the instance itself, six renders re-scored
-  object_views: {renders: {view_source: both}}            # renders from the training views and from object-centred cameras in explored free space
-  uniform_prior: {classifier: {predict: {prior: uniform}}} # the classifier's class-balanced output without the training objects' prior
+  training_views: {renders: {view_source: training}}      # renders from the training views only (the paper), no object-centred cameras
+  uniform_prior: {classifier: {predict: {prior: uniform}}, matching: {use_classifier: true}}   # the classifier variant without the training objects' prior
   noisy_seg: {mapping: {segmentation: {source: noisy}}}    # segmentation noise on
   gt_nvs_1: {renders: {gt_renders: true, nvs: {n_v: 1}}}   # the NVS table: simulator renders ("GT")
   nvs_h3: {renders: {nvs: {n_v: 3, direction: horizontal}}}

@@ -322,7 +322,7 @@ properties:
     description: Per-instance renders with novel view synthesis (steps/renders, docs/renders.md)
     properties:
       views_per_instance: {type: integer, minimum: 1, maximum: 20, default: 3, description: best training views rendered per instance (the paper renders 3)}
-      view_source: {enum: [training, object_centred, both], default: training, description: "training: the instance's ranked training views (the paper) | object_centred: cameras in observed free space aimed at the instance | both"}
+      view_source: {enum: [training, object_centred, both], default: both, description: "training: the instance's ranked training views (the paper; the training_views variant) | object_centred: cameras in observed free space aimed at the instance | both (the default: object views localize goal cameras better)"}
       width: {type: integer, minimum: 16, maximum: 4096, default: 240, description: "pixels, render width (portrait like the 480x640 sensor)"}
       height: {type: integer, minimum: 16, maximum: 4096, default: 320, description: pixels, render height}
       hfov: {type: number, minimum: 0, maximum: 170, default: 0, description: "degrees, horizontal field of view; 0 = the observation store's"}
@@ -513,12 +513,13 @@ properties:
           resolution: {type: integer, minimum: 16, default: 96, description: "px, side of the square map render from each pose hypothesis"}
           centre_sigma: {type: number, exclusiveMinimum: 0, default: 0.3, description: "centre weight of the visibility: a Gaussian of this x resolution px"}
           min_visible: {type: number, minimum: 0, default: 1.0, description: "weighted pixels the best candidate needs; below, i_max by Omega decides"}
+          prior_power: {type: number, minimum: 0, default: 0.0, description: "candidates rank by visibility x p(category)^this (the classifier's probability; 0 = visibility alone)"}
       score: {enum: [matches, inliers, object_inliers], default: inliers, description: "Omega(s): matched keypoints (the paper) | their RANSAC inliers | those inliers whose render keypoint lies on the instance (its object mask dilated by object_mask_dilate px)"}
       object_mask_dilate: {type: integer, minimum: 0, default: 4, description: "px of the renders' object masks added around the instance for score object_inliers"}
       min_score: {type: integer, minimum: 0, default: 0, description: "an episode whose best Omega is below this selects no instance (-1)"}
       candidate_fallback: {enum: [none, next_category, all], default: next_category, description: "candidates when the predicted category has no instance: none | the most probable category that has one | all instances"}
-      top_categories: {type: integer, minimum: 1, maximum: 6, default: 3, description: "candidates are the instances of the classifier's k most probable categories (1 = the paper: the predicted category only; 3, the default, recovers most of a weak classifier's errors; ignored with use_classifier false)"}
-      use_classifier: {type: boolean, default: true, description: "candidates are the instances of the classifier's predicted category (false: every instance, the paper's w.o. classifier)"}
+      top_categories: {type: integer, minimum: 1, maximum: 6, default: 3, description: "candidates are the instances of the classifier's k most probable categories (1 = the paper: the predicted category only; 3 recovers most of a weak classifier's errors; ignored with use_classifier false)"}
+      use_classifier: {type: boolean, default: false, description: "candidates are the instances of the classifier's top_categories most probable categories (false, the default: every instance; the goal-camera localization picks among them better than the classifier restricts them)"}
       device: {enum: [auto, cpu, cuda], default: auto, description: "torch device of DISK and LightGlue (feature stores, match tables, the verifying agent); auto = cuda when present, so a CPU machine's results are unchanged; the first pass and SIFT run on the CPU"}
   navmap:
     type: object

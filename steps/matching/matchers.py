@@ -54,6 +54,7 @@ class Episode:
     goal_object_id: str
     category: str  # the category the candidates belong to ("" when the classifier is off)
     candidates: tuple[int, ...]  # candidate instance ids, ascending
+    prior: tuple[float, ...] = ()  # the classifier's probability of each candidate's category (() = none)
 
 
 @dataclass
@@ -172,7 +173,11 @@ class FeatureMatcher:
             localization = self.localizer.localize(self.goal_thumbnails[episode.goal_index], k_goal, int(w),
                                                    correspondences, list(episode.candidates))
             if localization is not None:
-                by_view = rank_by_visibility(localization.visibility, p.localize.min_visible)
+                weighted = localization.visibility
+                if episode.prior and p.localize.prior_power > 0:
+                    weighted = {i: v * episode.prior[episode.candidates.index(i)] ** p.localize.prior_power
+                                for i, v in weighted.items()}
+                by_view = rank_by_visibility(weighted, p.localize.min_visible)
                 if by_view:
                     ranking = by_view + [i for i in ranking if i not in by_view]
                     selection = selection_of(rows, p.score, ranking[0])

@@ -89,6 +89,7 @@ class LocalizeParams:
     resolution: int  # px, side of the square map render from a hypothesis (colour check, visibility)
     centre_sigma: float  # the visibility's centre weight: a Gaussian of this x resolution px
     min_visible: float  # weighted pixels the best candidate needs; below, i_max by Omega decides
+    prior_power: float  # visibility x p(category)^this ranks the candidates (0: visibility alone)
 
 
 @dataclass(frozen=True)

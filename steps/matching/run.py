@@ -141,7 +141,10 @@ def _episodes(goals: GoalSet, predictions: dict | None, categories: dict[int, st
                 raise MatchingInputError(f"{path}: no prediction for goal_index {goal_index} (episode {episode_id})")
             prediction = predictions[goal_index]
         category, candidates, _ = candidate_instances(prediction, categories, fallback, top_categories)
-        out.append((Episode(episode_id, int(goal_index), goals.goal_object_id[goal_index], category, tuple(candidates)),
+        prior = () if prediction is None else tuple(float(prediction.probabilities.get(categories[i], 0.0))
+                                                     for i in candidates)
+        out.append((Episode(episode_id, int(goal_index), goals.goal_object_id[goal_index], category, tuple(candidates),
+                            prior),
                     "" if prediction is None else prediction.category))
     return out
 
