@@ -61,8 +61,12 @@ def test_a_variant_recomputes_only_what_it_changes(main_job):
 
 
 def test_the_classifier_and_the_map_are_independent(main_job, tmp_path):
-    # A classifier setting retrains the classifier and reruns matching on, never the map or the instances.
-    jobs = _plan_with(main_job, tmp_path, {"classifier": {"train": {"epochs": 3}}})
+    # The default's candidates are every instance: a classifier setting touches nothing of its metrics.
+    patch = {"classifier": {"train": {"epochs": 3}}}
+    assert _plan_with(main_job, tmp_path, patch) == {}
+    # With the classifier on (the classifier variant) it retrains the classifier and reruns matching on,
+    # never the map or the instances.
+    jobs = _plan_with(main_job, tmp_path, patch, "results/val/classifier/metrics.csv")
     assert {"train_classifier", "classify_goals", "match_goals"} <= set(jobs)
     assert not {"mapping", "instances", "render_instances", "render_features", "navmap"} & set(jobs)
     # A map setting reruns the map, instances and what follows, never the classifier.

@@ -273,9 +273,10 @@ def test_disk_lightglue_many_matches_for_the_same_view_few_for_others(store, fra
 
 
 def _render_set(rgb: np.ndarray, instance: np.ndarray, category: list[str], c2w: np.ndarray,
-                intrinsics: np.ndarray) -> RenderSet:
-    """A RenderSet holding ``rgb`` [R, H, W, 3] of the given instances; every other field zero / "none"
-    (whatever fields the renders format has: only rgb and instance are read here)."""
+                intrinsics: np.ndarray, depth: np.ndarray | None = None) -> RenderSet:
+    """A RenderSet holding ``rgb`` [R, H, W, 3] (and ``depth`` [R, H, W]) of the given instances; every
+    other field zero / "none" (whatever fields the renders format has: rgb, depth, c2w and instance
+    are read here)."""
     n, h, w = rgb.shape[:3]
     values = {}
     for name in render_store.IMAGE_FIELDS:
@@ -286,6 +287,8 @@ def _render_set(rgb: np.ndarray, instance: np.ndarray, category: list[str], c2w:
         else:
             values[name] = np.zeros(n, render_store.DTYPES[name])
     values.update(rgb=rgb, instance=instance, category=category, c2w=c2w, base=np.arange(n, dtype=np.int32))
+    if depth is not None:
+        values["depth"] = np.asarray(depth, np.float32)
     return RenderSet(**values, intrinsics=intrinsics)
 
 
@@ -299,8 +302,9 @@ def _write_inputs(root: Path, store: ObservationReader, frame_pairs) -> dict[str
     render_frames = [a, *far]
     render_instance = np.array([0, 1, 1, 2], np.int32)  # instances 0, 1 chairs; 2 a sofa
     rgb = np.stack([store[i].rgb for i in render_frames])  # [4, 640, 480, 3]
+    depth = np.stack([store[i].depth for i in render_frames])  # [4, 640, 480], the sensor's (a render's stand-in)
     renders = _render_set(rgb, render_instance, ["chair", "chair", "chair", "sofa"], store.c2w[render_frames],
-                          store.intrinsics)
+                          store.intrinsics, depth)
     paths = {name: root / f"{name}" for name in ("renders.h5", "goal_images.h5", "instances.h5", "predictions.csv",
                                                   "truth.csv")}
     write_renders(paths["renders.h5"], renders, {"scene": "S"})
@@ -310,7 +314,7 @@ def _write_inputs(root: Path, store: ObservationReader, frame_pairs) -> dict[str
     goal = np.stack([store[b].rgb, np.zeros_like(store[b].rgb)])  # [2, 640, 480, 3]; the second has no keypoints
     write_goal_images(paths["goal_images.h5"], GoalImages(
         scene="S", images=goal, goal_object_id=["11", "12"], goal_image_id=np.array([0, 0], np.int32),
-        hfov=np.array([42.0, 42.0]), category=["chair", "chair"], episode_ids=["0", "1", "2"],
+        hfov=np.full(2, store.hfov), category=["chair", "chair"], episode_ids=["0", "1", "2"],
         episode_goal_index=np.array([0, 1, 0], np.int32)))
     pd.DataFrame({"scene": "S", "goal_index": [0, 1], "goal_object_id": ["11", "12"], "goal_image_id": [0, 0],
                   "predicted_category": ["chair", "chair"], "p_chair": [0.9, 0.8], "p_sofa": [0.1, 0.2]}
@@ -332,9 +336,12 @@ def _empty_features(path: Path, index: int) -> None:
 def _config_json(**matching) -> str:
     config = cfg.load()
     # Candidates of the predicted category only (the paper's use of the classifier), so that the
-    # two-instance fixture checks the selection among one category's instances.
+    # two-instance fixture checks the selection among one category's instances; selection by
+    # matches (the goal-camera localization needs a map: its own test below).
     section = cfg.merge(config["matching"], {"features": {"goal_max_side": SIDE, "render_max_side": SIDE},
-                                             "top_categories": 1, **matching})
+                                             "top_categories": 1, "use_classifier": True,
+                                             "localize": {"enabled": False}})
+    section = cfg.merge(section, matching)
     return json.dumps({"seed": 0, "matching": section})
 
 
@@ -421,6 +428,49 @@ def test_match_cli_end_to_end(tmp_path, store, frame_pairs, capsys):
     assert match("sift", "sift", features="sift") == 0
     sift = pd.read_csv(tmp_path / "sift_selections.csv")
     assert sift.status.tolist()[1] == "no_goal_keypoints" and sift.selected_instance.tolist()[1] == -1
+
+
+def test_match_cli_localizes_the_goal_camera_on_the_tiny_map(tmp_path, store, frame_pairs, tiny_map_rule, capsys):
+    """matching.localize with real frames as renders (their sensor depth) and the tiny world's map:
+    the goal image is frame b, a render is frame a of a same-view pair, so PnP must put the goal
+    camera at frame b's pose. The instances are stand-ins (a few Gaussians each), so only the
+    pose and the bookkeeping are checked here; the pick is tests/test_localize.py's."""
+    paths = _write_inputs(tmp_path, store, frame_pairs)
+    config = _config_json()
+    for kind, images in (("goals", "goal_images.h5"), ("renders", "renders.h5")):
+        assert main(["features", "--images", str(paths[images]), "--kind", kind, "--out",
+                     str(tmp_path / f"{kind}_disk.h5"), "--config-json", config]) == 0
+    _empty_features(tmp_path / "goals_disk.h5", 1)
+
+    def match(out: str, gaussians: bool = True, **overrides) -> int:
+        return main(["match", "--goal-images", str(paths["goal_images.h5"]), "--instances", str(paths["instances.h5"]),
+                     "--goal-features", str(tmp_path / "goals_disk.h5"), "--renders", str(paths["renders.h5"]),
+                     "--render-features", str(tmp_path / "renders_disk.h5"), "--predictions", str(paths["predictions.csv"]),
+                     *(("--gaussians", str(tiny_map_rule / "gaussians.pt")) if gaussians else ()),
+                     "--out-matches", str(tmp_path / f"{out}_matches.csv"), "--out-selections",
+                     str(tmp_path / f"{out}_selections.csv"), "--figure", str(tmp_path / f"{out}.png"),
+                     "--config-json", _config_json(**overrides)])
+
+    assert match("loc", localize={"enabled": True}) == 0
+    rows = pd.read_csv(tmp_path / "loc_selections.csv", dtype={"episode_id": str}).set_index("episode_id")
+    (_, b) = frame_pairs[0][0]
+    for episode in ("0", "2"):  # the same goal image
+        row = rows.loc[episode]
+        assert row.pose_inliers >= 12 and row.pose_hypotheses >= 1 and row.pose_agreement > 0.5
+        position = row[["goal_camera_x", "goal_camera_y", "goal_camera_z"]].to_numpy(float)
+        assert np.linalg.norm(position - store.c2w[b][:3, 3]) < 0.15, (position, store.c2w[b][:3, 3])
+        assert row.selected_by in ("localization", "matches") and row.selected_instance in (0, 1)
+    assert rows.loc["1", "status"] == "no_goal_keypoints" and np.isnan(rows.loc["1", "goal_camera_x"])
+    assert (tmp_path / "loc.png").stat().st_size > 0
+    assert match("again", localize={"enabled": True}) == 0
+    again = pd.read_csv(tmp_path / "again_selections.csv", dtype={"episode_id": str}).set_index("episode_id")
+    pd.testing.assert_frame_equal(rows.drop(columns="seconds"), again.drop(columns="seconds"))  # deterministic
+
+    capsys.readouterr()
+    assert match("nomap", gaussians=False, localize={"enabled": True}) == 2
+    assert "--gaussians" in capsys.readouterr().err
+    assert match("stray", localize={"enabled": False}) == 2
+    assert "gaussians.pt" in capsys.readouterr().err and not (tmp_path / "stray_selections.csv").exists()
 
 
 def test_match_cli_bad_input_exits_2_naming_the_file(tmp_path, capsys):

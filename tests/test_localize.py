@@ -1,0 +1,170 @@
+"""Goal-camera localization (steps/matching/localize.py) on a synthetic map with the real rasterizer.
+
+The map: a textured back wall and floor and two identical copies of a box "chair" 2 m apart, so
+that only the goal camera's pose tells the copies apart. Correspondences are exact (render pixels
+lifted with the rendered depth and projected into the goal camera) plus noise and outliers: the
+matcher's job is tested elsewhere (tests/test_matching.py).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+import torch
+
+from steps.geometry import c2w_habitat_to_w2c_opencv, intrinsics, look_at_rotation
+from steps.matching.localize import (
+    GoalLocalizer,
+    centre_weights,
+    colour_agreement,
+    lift_render_points,
+    solve_goal_pose,
+)
+from steps.matching.params import LocalizeParams
+from steps.matching.selection import rank_by_visibility
+from steps.renders.render import MapTensors, render_poses
+
+PARAMS = LocalizeParams(enabled=True, min_inliers=12, reprojection_px=2.0, max_iters=1000, confidence=0.999,
+                        resolution=64, centre_sigma=0.3, min_visible=1.0, prior_power=0.0)
+CHAIRS = (np.array([-1.0, 0.45, -2.5]), np.array([1.0, 0.45, -2.5]))
+HFOV = 70.0
+
+
+def grid(a: np.ndarray, b: np.ndarray, c: np.ndarray, step: float) -> np.ndarray:
+    """Points a + s (b - a) + t (c - a) on a parallelogram, ``step`` metres apart: [M, 3]."""
+    ns, nt = int(np.linalg.norm(b - a) / step) + 1, int(np.linalg.norm(c - a) / step) + 1
+    s, t = np.meshgrid(np.linspace(0, 1, ns), np.linspace(0, 1, nt), indexing="ij")
+    return (a + s.reshape(-1, 1) * (b - a) + t.reshape(-1, 1) * (c - a)).astype(np.float32)
+
+
+@pytest.fixture(scope="module")
+def scene():
+    """(MapTensors, members of the two copies) of the synthetic room."""
+    rng = np.random.default_rng(0)
+    wall = grid(np.array([-3.0, 0.0, -4.0]), np.array([3.0, 0.0, -4.0]), np.array([-3.0, 2.5, -4.0]), 0.04)
+    floor = grid(np.array([-3.0, 0.0, -4.0]), np.array([3.0, 0.0, -4.0]), np.array([-3.0, 0.0, 1.5]), 0.04)
+    chair = grid(np.array([-0.25, -0.45, 0.0]), np.array([0.25, -0.45, 0.0]), np.array([-0.25, 0.45, 0.0]), 0.03)
+    chair_colours = rng.uniform(0, 1, (len(chair), 3))  # one texture, two copies
+    room = np.concatenate([wall, floor])
+    room_colours = rng.uniform(0, 1, (len(room), 3))
+    means = np.concatenate([room, chair + CHAIRS[0], chair + CHAIRS[1]])
+    colours = np.concatenate([room_colours, chair_colours, chair_colours])
+    n = len(means)
+    tensors = MapTensors(torch.tensor(means, dtype=torch.float32),
+                         torch.full((n,), float(np.log(0.03)), dtype=torch.float32),
+                         torch.full((n,), 4.0, dtype=torch.float32), torch.tensor(colours, dtype=torch.float32))
+    first = len(room)
+    members = {0: np.arange(first, first + len(chair)), 1: np.arange(first + len(chair), n)}
+    return tensors, members
+
+
+def camera_at(eye, target) -> np.ndarray:
+    """Habitat c2w [4, 4] at ``eye`` looking at ``target``."""
+    c2w = np.eye(4)
+    c2w[:3, :3] = look_at_rotation(np.asarray(eye, float), np.asarray(target, float))
+    c2w[:3, 3] = eye
+    return c2w
+
+
+def project(w2c: np.ndarray, k: np.ndarray, world: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """(pixels [M, 2], depth [M]) of world points in an OpenCV camera."""
+    cam = world @ w2c[:3, :3].T + w2c[:3, 3]
+    return (cam @ k.T)[:, :2] / cam[:, 2:3], cam[:, 2]
+
+
+def correspondences(scene, render_c2w, goal_c2w, goal_size, rng, outliers=0.3):
+    """Exact render -> goal correspondences with 0.3 px noise and a share of random outliers:
+    (render depth, render K, world points, goal pixels)."""
+    tensors, _ = scene
+    w, h = 160, 120
+    k_render = intrinsics(w, h, HFOV)
+    depth = render_poses(tensors, None, [render_c2w], k_render, w, h).depth[0]
+    ys, xs = np.nonzero(depth > 0)
+    pick = rng.choice(len(xs), 400, replace=False)
+    points = np.stack([xs[pick], ys[pick]], 1).astype(np.float64) + 0.5  # render pixel centres
+    world, valid = lift_render_points(points, (w, h), depth, k_render, render_c2w)
+    assert valid.all()
+    k_goal = intrinsics(goal_size, goal_size, HFOV)
+    goal_depth = render_poses(tensors, None, [goal_c2w], k_goal, goal_size, goal_size).depth[0]
+    pixels, z = project(c2w_habitat_to_w2c_opencv(goal_c2w), k_goal, world)
+    inside = (z > 0) & (pixels >= 0).all(1) & (pixels < goal_size).all(1)
+    col = np.clip(pixels[:, 0].astype(int), 0, goal_size - 1)
+    row = np.clip(pixels[:, 1].astype(int), 0, goal_size - 1)
+    seen = inside & (np.abs(goal_depth[row, col] - z) < 0.1)  # not occluded in the goal view
+    world, pixels = world[seen], pixels[seen] + rng.normal(0, 0.3, (int(seen.sum()), 2))
+    bad = rng.random(len(world)) < outliers
+    pixels[bad] = rng.uniform(0, goal_size, (int(bad.sum()), 2))
+    return depth, k_render, world, pixels
+
+
+def test_lifted_render_points_reproject_to_their_pixels(scene):
+    tensors, _ = scene
+    c2w = camera_at([0.3, 1.2, 1.0], [0.0, 0.8, -3.0])
+    w, h = 160, 120
+    k = intrinsics(w, h, HFOV)
+    depth = render_poses(tensors, None, [c2w], k, w, h).depth[0]
+    points = np.array([[40.5, 50.5], [80.5, 60.5], [120.5, 100.5]])  # pixel centres (wall, floor)
+    world, valid = lift_render_points(points * 2.0, (2 * w, 2 * h), depth, k, c2w)  # a feature image at 2x
+    assert valid.all()
+    pixels, z = project(c2w_habitat_to_w2c_opencv(c2w), k, world)
+    np.testing.assert_allclose(pixels, points, atol=1e-6)
+    np.testing.assert_allclose(z, depth[points[:, 1].astype(int), points[:, 0].astype(int)], atol=1e-5)
+    assert (world[:, 2] < 1.0).all()  # in front of the camera (habitat: -z)
+    _, valid = lift_render_points(np.array([[0.0, 0.0]]), (w, h), np.zeros((h, w), np.float32), k, c2w)
+    assert not valid.any()  # no depth, no point
+
+
+def test_pnp_recovers_the_goal_camera_despite_outliers(scene):
+    rng = np.random.default_rng(1)
+    goal = camera_at([0.9, 1.1, -0.9], CHAIRS[1])
+    _, _, world, pixels = correspondences(scene, camera_at([0.0, 1.2, 1.0], [0.0, 0.8, -3.0]), goal, 128, rng)
+    pose = solve_goal_pose(world, pixels, intrinsics(128, 128, HFOV), PARAMS, seed=0)
+    assert pose is not None and pose.inliers >= 0.5 * len(world)
+    np.testing.assert_allclose(pose.position, goal[:3, 3], atol=0.03)
+    np.testing.assert_allclose(pose.w2c, c2w_habitat_to_w2c_opencv(goal), atol=0.02)
+    again = solve_goal_pose(world, pixels, intrinsics(128, 128, HFOV), PARAMS, seed=0)
+    np.testing.assert_array_equal(again.w2c, pose.w2c)  # seeded
+    assert solve_goal_pose(world[:5], pixels[:5], intrinsics(128, 128, HFOV), PARAMS, seed=0) is None
+
+
+@pytest.mark.parametrize("goal_chair", [0, 1])
+def test_the_localized_view_tells_identical_copies_apart(scene, goal_chair):
+    """Both copies are candidates and look the same; the goal camera aims at one. A second,
+    self-consistent but wrong correspondence set (the goal points shifted 1 m sideways, as a
+    repeated wall texture gives) has more points, so it wins the pooled RANSAC: the colour
+    agreement with the goal image must still pick the right pose."""
+    tensors, members = scene
+    rng = np.random.default_rng(2 + goal_chair)
+    size = 128
+    goal = camera_at(CHAIRS[goal_chair] + np.array([0.2, 0.65, 1.3]), CHAIRS[goal_chair])
+    render = camera_at([0.0, 1.2, 1.0], [0.0, 0.8, -3.0])
+    depth, k_render, world, pixels = correspondences(scene, render, goal, size, rng, outliers=0.2)
+    shifted_world = np.concatenate([world, world]) + np.array([1.0, 0.0, 0.0])
+    shifted_pixels = np.concatenate([pixels, pixels]) + rng.normal(0, 0.3, (2 * len(pixels), 2))
+    localizer = GoalLocalizer(PARAMS, tensors, members, np.stack([depth, depth]), np.stack([render, render]),
+                              k_render, seed=0)
+    k_goal = intrinsics(size, size, HFOV)
+    goal_small = render_poses(tensors, None, [goal], intrinsics(64, 64, HFOV), 64, 64).rgb[0].astype(np.float32) / 255
+    found = localizer.localize(goal_small, k_goal, size, [(0, world, pixels), (1, shifted_world, shifted_pixels)], [0, 1])
+    assert found is not None and found.hypotheses == 3  # pooled, and one per render
+    np.testing.assert_allclose(found.pose.position, goal[:3, 3], atol=0.05)
+    assert found.pose.source == 0 and found.agreement > 0.9
+    other = 1 - goal_chair
+    assert found.visibility[goal_chair] > 5 * max(found.visibility[other], 1.0)
+    assert rank_by_visibility(found.visibility, PARAMS.min_visible)[0] == goal_chair
+    assert localizer.localize(goal_small, k_goal, size, [], [0, 1]) is None  # nothing to localize with
+
+
+def test_centre_weights_and_agreement():
+    w = centre_weights(8, 0.3)
+    assert w.shape == (8, 8) and np.isclose(w.max(), w[3:5, 3:5].max()) and w[0, 0] < w[3, 3]
+    np.testing.assert_allclose(w, w.T)
+    a = np.random.default_rng(0).uniform(0, 1, (8, 8, 3)).astype(np.float32)
+    assert colour_agreement(a, a) == pytest.approx(1.0)
+    assert colour_agreement(a, 1 - a) == pytest.approx(-1.0)
+    assert colour_agreement(np.zeros_like(a), a) == 0.0
+
+
+def test_rank_by_visibility_keeps_the_visible_most_first():
+    assert rank_by_visibility({3: 5.0, 1: 5.0, 2: 9.0, 7: 0.5}, 1.0) == [2, 1, 3]
+    assert rank_by_visibility({3: 0.5}, 1.0) == []
