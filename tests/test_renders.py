@@ -352,12 +352,13 @@ def tiny_inputs(tiny_map_rule, tiny_exploration, tmp_path_factory):
 
 
 def run_cli(tiny_inputs, out, *extra, overrides: dict | None = None) -> int:
+    """The renders CLI on the tiny map; training views with their NVS unless ``overrides`` say
+    otherwise (the object-centred views have tests of their own)."""
     checkpoint, instances, observations = tiny_inputs
     args = ["--checkpoint", str(checkpoint), "--instances", str(instances), "--observations", str(observations),
             "--out", str(out), "--configfile", str(REPO / "config" / "config.yaml"), str(TINY_CONFIG), "--no-progress",
             *extra]
-    if overrides:
-        args += ["--renders-json", json.dumps(overrides)]
+    args += ["--renders-json", json.dumps({"view_source": "training", **(overrides or {})})]
     return renders_main(args)
 
 
