@@ -76,3 +76,33 @@ def test_the_classifier_and_the_map_are_independent(main_job, tmp_path):
     # A matcher setting recomputes only the match tables and what follows.
     jobs = _plan_with(main_job, tmp_path, {"matching": {"rescore": {"top_k": 3}}})
     assert set(jobs) == {"match_goals", "ground_goals", "navigate", "metrics"}
+
+
+def test_the_tables_fill_every_role_from_the_tiny_run(main_job, tiny_world, tmp_path):
+    """``python -m steps.evaluation.tables`` on the tiny run's artifacts, with the default listed
+    twice (as itself and as a second variant): every role's table gets its rows, the Success column
+    is the episodes' mean, and a variant paired with itself differs by 0."""
+    import json
+
+    from steps.evaluation.tables import main as tables_main
+
+    scene_dir = main_job / f"results/val/{tiny_world.scene}/default"
+    files = {"episodes": [str(scene_dir / "episodes.csv")], "goals": [str(scene_dir / "goals.csv")]}
+    manifest = {
+        "split": "val", "labels": {"default": "GaussNav", "again": "GaussNav again"}, "reference": "default",
+        "roles": {"main": ["default", "again"], "ablations": ["again"], "error_analysis": ["default"],
+                  "nvs": ["default"], "classifier": {"with": "again", "without": "default"}},
+        "navigation": {"default": files, "again": files}, "localization": {},
+        "instances": {"default": [str(scene_dir / "instances_eval.csv")]},
+        "map_quality": [str(scene_dir / "map_quality.csv")], "benchmarks": str(main_job / "benchmarks"),
+    }
+    assert tables_main(["--manifest-json", json.dumps(manifest), "--out-dir", str(tmp_path)]) == 0
+    success = pd.read_csv(scene_dir / "episodes.csv")["success"].mean()
+    main_table = pd.read_csv(tmp_path / "main_results.csv")
+    assert main_table["variant"].tolist() == ["default", "again"]
+    assert main_table["Success"].tolist() == pytest.approx([success, success], abs=5e-4)
+    again = main_table.set_index("variant").loc["again"]
+    assert again["Success diff. vs reference"] == pytest.approx(0.0)
+    assert len(pd.read_csv(tmp_path / "ablations.csv")) == 1 and len(pd.read_csv(tmp_path / "error_analysis.csv")) == 1
+    assert len(pd.read_csv(tmp_path / "classifier.csv")) == 4  # success and time, with and without
+    assert "GaussNav again" in (tmp_path / "main_results.md").read_text()

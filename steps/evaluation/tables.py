@@ -211,10 +211,10 @@ def build_tables(manifest: Mapping, out_dir: Path, seed: int) -> list[str]:
     goals = {v: read_goal_tables(a["goals"]) for v, a in {**manifest.get("localization", {}), **navigation}.items()
              if a.get("goals")}
     tables: dict[str, tuple[pd.DataFrame, str, int]] = {}
-    for name, title, column in (("main_results", "Main results (GaussNav and its oracle upper bounds)", "Method"),
-                                ("ablations", "Ablations", "Ablations"),
-                                ("error_analysis", "Error analysis", "Setting")):
-        tables[name] = (navigation_table(episodes, roles.get(name) or [], labels, reference, seed, column), title, 3)
+    for name, role, title, column in (("main_results", "main", "Main results (GaussNav and its oracle upper bounds)", "Method"),
+                                      ("ablations", "ablations", "Ablations", "Ablations"),
+                                      ("error_analysis", "error_analysis", "Error analysis", "Setting")):
+        tables[name] = (navigation_table(episodes, roles.get(role) or [], labels, reference, seed, column), title, 3)
     clf = roles.get("classifier") or {}
     if clf.get("with") in goals and clf.get("without") in goals:
         frame = classifier_table(goals[clf["with"]], goals[clf["without"]])
