@@ -4,7 +4,9 @@
   against every render of every candidate instance. A first pass (mutual nearest neighbours +
   ratio test, one matrix product per pair) ranks the renders; the full matcher (LightGlue /
   OpenCV SIFT ratio test) re-scores the top ``rescore.top_k`` (all with 0); i_max follows
-  (:func:`steps.matching.selection.select_instance`).
+  (:func:`steps.matching.selection.select_instance`). With ``localize.enabled`` the re-scored
+  matches localize the goal camera in the map and the candidate centred in its view is selected
+  instead (:mod:`steps.matching.localize`; i_max when no pose or no visible candidate is found).
 - ``random`` (:class:`RandomMatcher`): a candidate instance drawn uniformly, seeded by
   (seed, scene, episode id).
 - ``oracle`` (:class:`OracleMatcher`, evaluation only): the true instance of the goal object, from
@@ -68,7 +70,7 @@ class EpisodeMatch:
     selected_by: str = ""  # "localization" | "matches" (feature matchers); "" otherwise
 
     def ranked(self) -> list[int]:
-        """Instances best first, i_max first (a verifying agent's fallbacks); [] when none was selected."""
+        """Instances best first, the selection first (a verifying agent's fallbacks); [] when none was selected."""
         if self.selection.instance == NO_INSTANCE:
             return []
         return list(self.ranking) or [self.selection.instance]
@@ -86,7 +88,8 @@ def stable_seed(*parts: object) -> int:
 
 
 class FeatureMatcher:
-    """First pass over every candidate render, full matcher on the chosen few, i_max."""
+    """First pass over every candidate render, full matcher on the chosen few, i_max; then, with a
+    localizer, the goal camera's pose and the candidate most visible at the centre of its view."""
 
     def __init__(self, params: MatchingParams, goals: FeatureStore, renders: FeatureStore,
                  render_instances: np.ndarray, seed: int, object_masks: np.ndarray | None = None,

@@ -1,8 +1,8 @@
 """The matching stage's two steps: feature stores, then the per-scene match tables.
 
 - :func:`extract_features`: renders.h5 or goal_images.h5 -> features.h5 (once per image).
-- :func:`match_scene`: goal images x per-instance renders -> matches.csv, selections.csv (and an
-  optional summary JSON and figure). Feature extraction is amortised per scene and reported apart
+- :func:`match_scene`: goal images x per-instance renders (and the map, for the goal-camera
+  localization) -> matches.csv, selections.csv (and an optional summary JSON and figure). Feature extraction is amortised per scene and reported apart
   from the per-episode matching seconds.
 """
 
@@ -24,8 +24,8 @@ from ..atomic import atomic_path
 from ..device import resolve_device
 from ..instances import read_instances
 from ..mapping.checkpoint import load_checkpoint
-from ..renders.render import MapTensors
 from ..params import as_dict
+from ..renders.render import MapTensors
 from .feature_store import FeatureStore, read_features, write_features
 from .features import extractor_params, make_extractor, resize_to_max_side
 from .inputs import (
@@ -33,9 +33,9 @@ from .inputs import (
     MatchingInputError,
     image_stack,
     read_goal_set,
+    read_goal_thumbnails,
     read_oracle_table,
     read_predictions,
-    read_goal_thumbnails,
     read_render_geometry,
     read_render_instances,
     read_render_object_masks,
