@@ -8,7 +8,6 @@ from pathlib import Path
 
 import numpy as np
 
-from ..geometry import intrinsics
 from .inputs import image_stack
 from .matchers import FeatureMatcher, Matcher
 
@@ -32,10 +31,8 @@ def _best_render(rows, instance: int, score: str) -> tuple[int, str] | None:
 def _localized_view(ax, matcher: FeatureMatcher, result) -> None:
     """The map rendered from the localized goal camera, the selected instance's pixels outlined."""
     e, m, loc = result.episode, result.match, result.match.localization
-    goal = matcher.goals.features(e.goal_index)
-    w, h = goal.image_size
-    k = intrinsics(int(w), int(h), float(matcher.goal_hfov[e.goal_index]))
-    colour, weight = matcher.localizer.view(loc.pose.w2c, k, int(w), [m.selection.instance])
+    k, width = matcher.goal_intrinsics(e.goal_index)
+    colour, weight = matcher.localizer.view(loc.pose.w2c, k, width, [m.selection.instance])
     ax.imshow(colour)
     ax.contour(weight[..., 0], levels=[0.5], colors="yellow", linewidths=1.0)
     ax.set_title(f"localized view: {loc.pose.inliers} PnP inliers, NCC {loc.agreement:.2f}\n"

@@ -35,6 +35,7 @@ import torch
 from ..geometry import c2w_habitat_to_w2c_opencv
 from ..raster import Camera, RasterSettings, rasterize
 from ..renders.render import MEMBER_LOGIT, MapTensors
+from .pairs import pixel_indices
 from .params import LocalizeParams
 
 SETTINGS = RasterSettings(with_stats=False)
@@ -70,13 +71,10 @@ def lift_render_points(points: np.ndarray, feature_size: tuple[int, int], depth:
     pinhole ``intrinsics`` [3, 3]; ``c2w`` habitat camera-to-world [4, 4]. Returns (float64 [M, 3]
     world points, bool [M] valid: the keypoint's depth pixel has depth)."""
     h, w = depth.shape
-    scale = np.array([w / feature_size[0], h / feature_size[1]])
-    pixel = np.floor(np.asarray(points, np.float64) * scale).astype(np.int64)  # [M, 2] depth pixel (col, row)
-    pixel[:, 0] = np.clip(pixel[:, 0], 0, w - 1)
-    pixel[:, 1] = np.clip(pixel[:, 1], 0, h - 1)
-    z = depth[pixel[:, 1], pixel[:, 0]].astype(np.float64)  # [M]
-    x = (pixel[:, 0] + 0.5 - intrinsics[0, 2]) / intrinsics[0, 0] * z
-    y = (pixel[:, 1] + 0.5 - intrinsics[1, 2]) / intrinsics[1, 1] * z
+    rows, cols = pixel_indices(points, (w / feature_size[0], h / feature_size[1]), depth.shape)  # [M] depth pixels
+    z = depth[rows, cols].astype(np.float64)  # [M]
+    x = (cols + 0.5 - intrinsics[0, 2]) / intrinsics[0, 0] * z
+    y = (rows + 0.5 - intrinsics[1, 2]) / intrinsics[1, 1] * z
     camera = np.stack([x, y, z, np.ones_like(z)], axis=1)  # [M, 4] OpenCV camera
     c2w_cv = np.linalg.inv(c2w_habitat_to_w2c_opencv(np.asarray(c2w, np.float64)))
     return (camera @ c2w_cv.T)[:, :3], z > 0

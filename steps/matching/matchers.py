@@ -125,6 +125,11 @@ class FeatureMatcher:
             self._unit[render] = normalized(self.renders.features(render).descriptors)
         return self._unit[render]
 
+    def goal_intrinsics(self, goal_index: int) -> tuple[np.ndarray, int]:
+        """(pinhole [3, 3], width px) of goal image ``goal_index``'s feature image, from its hfov."""
+        w, h = (int(v) for v in self.goals.image_size[goal_index])
+        return intrinsics(w, h, float(self.goal_hfov[goal_index])), w
+
     def prepare(self) -> None:
         """Normalise every render's descriptors now (per-scene setup, timed apart from the episodes)."""
         for r in range(len(self.renders)):
@@ -171,15 +176,14 @@ class FeatureMatcher:
         ranking = rank_instances(rows, p.score, selection.instance)
         localization, selected_by = None, "matches"
         if self.localizer is not None:
-            w, h = goal.image_size
-            k_goal = intrinsics(int(w), int(h), float(self.goal_hfov[episode.goal_index]))
-            localization = self.localizer.localize(self.goal_thumbnails[episode.goal_index], k_goal, int(w),
+            k_goal, width = self.goal_intrinsics(episode.goal_index)
+            localization = self.localizer.localize(self.goal_thumbnails[episode.goal_index], k_goal, width,
                                                    correspondences, list(episode.candidates))
             if localization is not None:
                 weighted = localization.visibility
                 if episode.prior and p.localize.prior_power > 0:
-                    weighted = {i: v * episode.prior[episode.candidates.index(i)] ** p.localize.prior_power
-                                for i, v in weighted.items()}
+                    prior = dict(zip(episode.candidates, episode.prior))
+                    weighted = {i: v * prior[i] ** p.localize.prior_power for i, v in weighted.items()}
                 by_view = rank_by_visibility(weighted, p.localize.min_visible)
                 if by_view:
                     ranking = by_view + [i for i in ranking if i not in by_view]

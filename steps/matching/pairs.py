@@ -81,9 +81,15 @@ def fundamental_inliers(points0: np.ndarray, points1: np.ndarray, params: Geomet
     return int(fundamental_inlier_mask(points0, points1, params, seed).sum())
 
 
+def pixel_indices(points: np.ndarray, scale: tuple[float, float], shape: tuple[int, ...]) -> tuple[np.ndarray, np.ndarray]:
+    """(rows, cols) int64 [M]: the stored image's pixel (of ``shape`` [H, W, ...]) under each keypoint
+    (float [M, 2], (x, y) pixels of the feature image; ``scale`` = stored / feature size), clipped to it."""
+    cols = np.clip(np.floor(np.asarray(points[:, 0], np.float64) * scale[0]).astype(np.int64), 0, shape[1] - 1)
+    rows = np.clip(np.floor(np.asarray(points[:, 1], np.float64) * scale[1]).astype(np.int64), 0, shape[0] - 1)
+    return rows, cols
+
+
 def points_on_mask(points: np.ndarray, mask: np.ndarray, scale: tuple[float, float] = (1.0, 1.0)) -> np.ndarray:
     """bool [M]: whether each keypoint (float [M, 2], (x, y) pixels of the feature image) falls on a
     set pixel of ``mask`` (bool [H, W], the stored image's pixels; ``scale`` = stored / feature size)."""
-    cols = np.clip(np.floor(points[:, 0] * scale[0]).astype(np.int64), 0, mask.shape[1] - 1)
-    rows = np.clip(np.floor(points[:, 1] * scale[1]).astype(np.int64), 0, mask.shape[0] - 1)
-    return mask[rows, cols]
+    return mask[pixel_indices(points, scale, mask.shape)]
