@@ -169,6 +169,8 @@ instances:                  # object instances from the Semantic Gaussians (docs
   merge_gap: 0.25           # m: fragments this near merge, nearest first, while the union fits max_extent (0 = off)
   max_extent:               # m, one object's largest horizontal box side (train split's objects: p95 x 1.15 or so)
     {chair: 0.85, sofa: 2.6, plant: 1.2, bed: 2.6, toilet: 0.85, tv_monitor: 1.6}
+  split_factor: 0.8         # a cluster wider than max_extent (touching copies) is re-clustered at eps x this, x this again ...
+  split_min_eps: 0.03       # m: ... down to this eps, until it splits (0 = off)
   views:                    # the training frames that see an instance, ranked by a goal-like score
     max_views: 3            # kept per instance (the paper renders 3)
     min_pixels: 400         # sensor pixels of the instance a candidate must show

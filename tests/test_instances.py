@@ -25,6 +25,7 @@ from steps.instances import (
     read_instances,
 )
 from steps.instances.__main__ import main as instances_main
+from steps.instances.cluster import horizontal_extent, split_oversize, split_wide
 from steps.instances.evaluate import read_evaluation_csv
 from steps.params import build
 from tests.conftest import REPO, TINY_CONFIG
@@ -35,7 +36,7 @@ CLASSES = ["background", "chair", "sofa", "plant", "bed", "toilet", "tv_monitor"
 # so its Gaussians are 2-4 cm apart and an object's surface has gaps of a few cm).
 PARAMS = {
     "eps": 0.2, "min_samples": 10, "voxel_size": 0.0, "opacity_floor": 0.3, "min_class_score": 0.0,
-    "min_gaussians": 30, "min_extent": 0.1, "merge_gap": 0.0, "max_extent": {},
+    "min_gaussians": 30, "min_extent": 0.1, "merge_gap": 0.0, "max_extent": {}, "split_factor": 0.8, "split_min_eps": 0.0,
     "views": {"max_views": 3, "min_pixels": 400, "stride": 4, "surface_radius": 0.05, "occlusion_tolerance": 0.05,
               "distance_range": [0.5, 2.0], "distance_falloff": 1.0, "target_coverage": 0.1},
     "evaluation": {"min_pixels": 200, "min_share": 0.5, "merge_share": 0.2},
@@ -170,6 +171,39 @@ def test_fragments_of_one_object_merge_and_copies_side_by_side_do_not():
     assert np.array_equal(merge_fragments(means, cluster, 0.0, 0.8), cluster)
     joined = merge_fragments(means, np.where(np.arange(means.shape[0]) % 50 == 0, -1, cluster), 0.25, 0.8)
     assert set(np.unique(joined).tolist()) == {-1, 0, 2}  # noise stays noise; a merge keeps the smaller label
+
+
+def test_touching_copies_in_one_fine_cluster_are_split_by_density():
+    """Three chairs 0.05 m apart share one fine DBSCAN cluster per part (seats, backs), which no merge
+    can undo; re-clustering a cluster wider than one chair at a smaller eps splits it where the
+    copies meet, and the merge then joins each chair's seat and back. A slab of uniform density as
+    wide as the row is never split: without a density gap nothing comes apart."""
+    rng = np.random.default_rng(7)
+    chairs = []
+    for x0 in (0.0, 0.5, 1.0):  # 0.45 m chairs, 0.05 m apart: closer than eps 0.06
+        seat = box_surface(rng, (x0, 0.4, 0.0), (x0 + 0.45, 0.45, 0.45), 1500)
+        back = box_surface(rng, (x0, 0.55, 0.40), (x0 + 0.45, 0.95, 0.45), 900)
+        chairs += [seat, back]
+    means = np.concatenate(chairs)
+    owner = np.repeat([0, 0, 1, 1, 2, 2], [c.shape[0] for c in chairs])
+    labels, opacities = np.ones(means.shape[0], int), np.ones(means.shape[0])
+    fine = {"eps": 0.06, "min_samples": 6, "merge_gap": 0.25, "max_extent": {"chair": 0.8}}
+    unsplit, stats = cluster_instances(means, opacities, labels, None, CLASSES, params(**fine))
+    assert stats.per_category["chair"]["fragments"] == 2  # the row of seats and the row of backs
+    assert len(unsplit) == 2 and all(len(np.unique(owner[i.members])) == 3 for i in unsplit)
+    split, stats = cluster_instances(means, opacities, labels, None, CLASSES, params(**fine, split_min_eps=0.03))
+    assert stats.per_category["chair"]["split_fragments"] == 6
+    assert sorted(np.unique(owner[i.members]).tolist() for i in split) == [[0], [1], [2]]  # one chair each, whole
+    assert sum(i.gaussian_count for i in split) == means.shape[0]
+    for inst in split:
+        assert horizontal_extent(means[inst.members]) <= 0.8
+    # one part wider than max_extent with no gap: a dense slab the size of the row stays whole
+    slab = box_surface(rng, (0.0, 0.4, 0.0), (1.45, 0.45, 0.45), 12000)
+    assert split_wide(slab, 0.06, 6, 0.0, 0.8, 0.8, 0.03).tolist() == [0] * slab.shape[0]
+    # the split labels are 0.. and keep noise as noise
+    cluster = np.where(np.arange(means.shape[0]) % 97 == 0, -1, 0)
+    parts = split_oversize(means, cluster, 0.06, 6, 0.0, 0.8, 0.8, 0.03)
+    assert np.all(parts[cluster < 0] == -1) and set(np.unique(parts[cluster >= 0]).tolist()) == set(range(6))
 
 
 def test_dbscan_drops_outliers_and_survives_noisy_labels():

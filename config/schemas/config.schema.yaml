@@ -281,6 +281,8 @@ properties:
       min_extent: {type: number, minimum: 0, default: 0.1, description: "metres, clusters whose largest box side is shorter are dropped"}
       merge_gap: {type: number, minimum: 0, default: 0.0, description: "metres: DBSCAN clusters this near each other merge (closest first) while the union's largest horizontal box side stays within max_extent; 0 = no merging"}
       max_extent: {type: object, additionalProperties: {type: number, exclusiveMinimum: 0}, default: {}, description: "metres per category: the largest horizontal box side a merged instance may reach; a category absent has no limit"}
+      split_factor: {type: number, exclusiveMinimum: 0, exclusiveMaximum: 1, default: 0.8, description: "a DBSCAN cluster wider than its category's max_extent is re-clustered at eps x split_factor, then x split_factor again, until it splits"}
+      split_min_eps: {type: number, minimum: 0, default: 0.0, description: "metres: the smallest eps of that re-clustering; 0 = no splitting"}
       views:
         type: object
         additionalProperties: false

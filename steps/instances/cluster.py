@@ -12,7 +12,11 @@ copies of a dining set (chairs a hand's width apart) apart but cuts single objec
 seat, a back, the legs), so same-label clusters whose nearest members are within ``merge_gap``
 are merged, nearest pair first (single linkage), as long as the union's largest horizontal box
 side stays within the category's ``max_extent`` (the size of one object: two chairs side by side
-exceed it, a chair's seat and back do not). Then clusters with fewer than ``min_gaussians``
+exceed it, a chair's seat and back do not). Copies that touch can still share one fine cluster;
+with ``split_min_eps > 0`` a cluster wider than ``max_extent`` is first re-clustered by DBSCAN at
+``split_factor`` x its eps, then smaller, down to ``split_min_eps``, until it falls apart into two or
+more parts (points left as noise join their nearest part), recursively for parts still too wide
+(:func:`split_oversize`); the merge then rejoins the parts that fit one object. Then clusters with fewer than ``min_gaussians``
 Gaussians or whose largest box side is below ``min_extent`` are dropped.
 
 Instances are numbered 0.. in the checkpoint's class order, then by their smallest member index:
@@ -81,6 +85,57 @@ def dbscan_labels(points: np.ndarray, eps: float, min_samples: int, voxel_size: 
         return model.labels_[rank[inverse]].astype(np.int64)
     model = DBSCAN(eps=eps, min_samples=min_samples).fit(points)
     return model.labels_.astype(np.int64)
+
+
+def horizontal_extent(points: np.ndarray) -> float:
+    """The largest horizontal (x, z) side of the axis-aligned box of ``points`` [P, 3], metres."""
+    side = points.max(axis=0) - points.min(axis=0)
+    return float(max(side[0], side[2]))
+
+
+def split_wide(points: np.ndarray, eps: float, min_samples: int, voxel_size: float, max_extent: float,
+               factor: float, min_eps: float) -> np.ndarray:
+    """Part labels [P] (0..) of one cluster's ``points`` [P, 3]: all 0 when it fits ``max_extent``
+    or no DBSCAN at ``factor`` x ``eps`` (then smaller, down to ``min_eps``) splits it into two or
+    more parts of at least ``min_samples`` points; otherwise those parts, the rest of the points
+    joined to their nearest part, each split again while wider than ``max_extent``."""
+    parts = np.zeros(points.shape[0], np.int64)
+    if points.shape[0] < 2 * min_samples or horizontal_extent(points) <= max_extent:
+        return parts
+    radius = eps * factor
+    while radius >= min_eps - 1e-12:
+        labels = dbscan_labels(points, radius, min_samples, voxel_size)
+        ids, counts = np.unique(labels[labels >= 0], return_counts=True)
+        kept = ids[counts >= min_samples]
+        if kept.shape[0] >= 2:
+            inside = np.isin(labels, kept)
+            _, nearest = cKDTree(points[inside]).query(points[~inside], k=1)
+            labels = labels.copy()
+            labels[~inside] = labels[inside][nearest]
+            next_label = 0
+            for c in np.unique(labels):  # ascending: the parts keep DBSCAN's order
+                mine = labels == c
+                sub = split_wide(points[mine], radius, min_samples, voxel_size, max_extent, factor, min_eps)
+                parts[mine] = sub + next_label
+                next_label += int(sub.max()) + 1
+            return parts
+        radius *= factor
+    return parts
+
+
+def split_oversize(points: np.ndarray, cluster: np.ndarray, eps: float, min_samples: int, voxel_size: float,
+                   max_extent: float, factor: float, min_eps: float) -> np.ndarray:
+    """Cluster labels [P] of ``cluster`` [P] (-1 = noise, kept) with every cluster wider than
+    ``max_extent`` split by :func:`split_wide`; labels are renumbered 0.. by first appearance of the
+    old label, then part."""
+    out = np.full(cluster.shape[0], -1, np.int64)
+    next_label = 0
+    for c in np.unique(cluster[cluster >= 0]):
+        mine = np.flatnonzero(cluster == c)
+        sub = split_wide(points[mine], eps, min_samples, voxel_size, max_extent, factor, min_eps)
+        out[mine] = sub + next_label
+        next_label += int(sub.max()) + 1
+    return out
 
 
 def merge_fragments(points: np.ndarray, cluster: np.ndarray, gap: float, max_extent: float) -> np.ndarray:
@@ -156,10 +211,16 @@ def cluster_instances(means: np.ndarray, opacities: np.ndarray, labels: np.ndarr
         idx = np.flatnonzero(of_label & keep)
         cl = dbscan_labels(means[idx], params.eps, params.min_samples, params.voxel_size)
         fragments = int(np.unique(cl[cl >= 0]).shape[0])
+        max_extent = float(params.max_extent.get(category, math.inf))
+        if params.split_min_eps > 0 and math.isfinite(max_extent):
+            cl = split_oversize(means[idx], cl, params.eps, params.min_samples, params.voxel_size, max_extent,
+                                params.split_factor, params.split_min_eps)
+        split_fragments = int(np.unique(cl[cl >= 0]).shape[0])
         if params.merge_gap > 0:
-            cl = merge_fragments(means[idx], cl, params.merge_gap, float(params.max_extent.get(category, math.inf)))
+            cl = merge_fragments(means[idx], cl, params.merge_gap, max_extent)
         row = {"labelled": int(of_label.sum()), "clustered": int(idx.shape[0]), "noise": int((cl < 0).sum()),
-               "fragments": fragments, "clusters": 0, "dropped_small": 0, "instances": 0}
+               "fragments": fragments, "split_fragments": split_fragments, "clusters": 0, "dropped_small": 0,
+               "instances": 0}
         found = []
         for c in np.unique(cl[cl >= 0]):
             members = idx[cl == c]  # ascending (idx is)

@@ -47,5 +47,7 @@ class InstanceParams:
     min_extent: float  # metres: clusters whose largest box side is shorter are dropped
     merge_gap: float  # metres: DBSCAN clusters this near each other merge while the union fits max_extent (0 = no merging)
     max_extent: dict[str, float]  # metres per category: largest horizontal box side a merged instance may reach (absent = no limit)
+    split_factor: float  # a cluster wider than max_extent is re-clustered at eps x this, then x this again ...
+    split_min_eps: float  # metres: ... down to this eps (0 = no splitting)
     views: ViewParams
     evaluation: EvaluationParams
