@@ -14,10 +14,10 @@ are merged, nearest pair first (single linkage), as long as the union's largest 
 side stays within the category's ``max_extent`` (the size of one object: two chairs side by side
 exceed it, a chair's seat and back do not). Copies that touch can still share one fine cluster;
 with ``split_min_eps > 0`` a cluster wider than ``max_extent`` is first re-clustered by DBSCAN at
-``split_factor`` x its eps, then smaller, down to ``split_min_eps``, until it falls apart into two or
-more parts (points left as noise join their nearest part), recursively for parts still too wide
-(:func:`split_oversize`); the merge then rejoins the parts that fit one object. Then clusters with fewer than ``min_gaussians``
-Gaussians or whose largest box side is below ``min_extent`` are dropped.
+``split_factor`` x its eps, then smaller, down to ``split_min_eps``, until it falls apart into two
+or more parts (points left as noise join their nearest part), recursively for parts still too wide
+(:func:`split_oversize`); the merge then rejoins the parts that fit one object. Then clusters with
+fewer than ``min_gaussians`` Gaussians or whose largest box side is below ``min_extent`` are dropped.
 
 Instances are numbered 0.. in the checkpoint's class order, then by their smallest member index:
 the same map gives the same instances.
@@ -126,8 +126,8 @@ def split_wide(points: np.ndarray, eps: float, min_samples: int, voxel_size: flo
 def split_oversize(points: np.ndarray, cluster: np.ndarray, eps: float, min_samples: int, voxel_size: float,
                    max_extent: float, factor: float, min_eps: float) -> np.ndarray:
     """Cluster labels [P] of ``cluster`` [P] (-1 = noise, kept) with every cluster wider than
-    ``max_extent`` split by :func:`split_wide`; labels are renumbered 0.. by first appearance of the
-    old label, then part."""
+    ``max_extent`` split by :func:`split_wide`; labels are renumbered 0.. in the order of the old
+    labels, then of the parts."""
     out = np.full(cluster.shape[0], -1, np.int64)
     next_label = 0
     for c in np.unique(cluster[cluster >= 0]):
