@@ -110,15 +110,8 @@ def split_wide(points: np.ndarray, eps: float, min_samples: int, voxel_size: flo
         if kept.shape[0] >= 2:
             inside = np.isin(labels, kept)
             _, nearest = cKDTree(points[inside]).query(points[~inside], k=1)
-            labels = labels.copy()
             labels[~inside] = labels[inside][nearest]
-            next_label = 0
-            for c in np.unique(labels):  # ascending: the parts keep DBSCAN's order
-                mine = labels == c
-                sub = split_wide(points[mine], radius, min_samples, voxel_size, max_extent, factor, min_eps)
-                parts[mine] = sub + next_label
-                next_label += int(sub.max()) + 1
-            return parts
+            return split_oversize(points, labels, radius, min_samples, voxel_size, max_extent, factor, min_eps)
         radius *= factor
     return parts
 

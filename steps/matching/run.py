@@ -2,8 +2,8 @@
 
 - :func:`extract_features`: renders.h5 or goal_images.h5 -> features.h5 (once per image).
 - :func:`match_scene`: goal images x per-instance renders (and the map, for the goal-camera
-  localization) -> matches.csv, selections.csv (and an optional summary JSON and figure). Feature extraction is amortised per scene and reported apart
-  from the per-episode matching seconds.
+  localization) -> matches.csv, selections.csv (and an optional summary JSON and figure). Feature
+  extraction is amortised per scene and reported apart from the per-episode matching seconds.
 """
 
 from __future__ import annotations
