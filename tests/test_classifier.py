@@ -250,7 +250,7 @@ def test_training_writes_a_model_and_its_history(tiny_model):
     assert classifier.arch == "resnet18" and classifier.input_size == 32
     info = classifier.info
     assert set(info["train_objects"]).isdisjoint(info["holdout_objects"])
-    assert 1 <= info["best_epoch"] <= 2
+    assert info["best_epoch"] == history.loc[history["best"] == 1, "epoch"].max()  # the last epoch that improved
 
 
 def test_training_is_deterministic(tiny_world, tiny_views, tiny_model, tmp_path):

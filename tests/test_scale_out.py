@@ -9,7 +9,6 @@ are tests/test_sim_habitat.py's.
 from __future__ import annotations
 
 import gzip
-import importlib.util
 import json
 import math
 import re
@@ -28,9 +27,6 @@ from tests.conftest import FIXTURE_DATASET, REPO, planned_jobs, snakemake
 SLURM_PROFILE = REPO / "config" / "profiles" / "slurm"
 LOCAL_PROFILE = REPO / "config" / "profiles" / "local"
 HM3D_CONFIG = REPO / "config" / "hm3d.yaml"
-HAS_SLURM_PLUGIN = importlib.util.find_spec("snakemake_executor_plugin_slurm") is not None
-needs_slurm_plugin = pytest.mark.skipif(not HAS_SLURM_PLUGIN, reason="snakemake-executor-plugin-slurm is not installed "
-                                        "(a project dependency: make setup installs it)")
 GPU_RULES = {"mapping", "render_instances", "render_features", "goal_features", "match_goals"}
 
 
@@ -74,7 +70,6 @@ def test_profiles_are_snakemake_9_profile_folders():
     assert "snakemake-executor-plugin-slurm" in (REPO / "pyproject.toml").read_text()
 
 
-@needs_slurm_plugin
 def test_slurm_dry_run_plans_the_default_with_the_rules_resources(tmp_path):
     result = snakemake(tmp_path, "-n", "--profile", str(SLURM_PROFILE))
     out = result.stdout + result.stderr
@@ -139,7 +134,6 @@ def test_hm3d_config_is_valid_and_has_the_benchmarks_sensors():
     assert "depth_hfov" not in cfg.load()["simulator"]["sensor"]  # the embedded default's job configs are unchanged
 
 
-@needs_slurm_plugin
 def test_hm3d_dry_run_plans_every_floor_with_gpus(hm3d_root):
     result = snakemake(hm3d_root, "-n", "--profile", str(SLURM_PROFILE), "--configfile", str(HM3D_CONFIG))
     out = result.stdout + result.stderr

@@ -6,7 +6,6 @@ from __future__ import annotations
 import math
 
 import numpy as np
-import pytest
 
 from steps import config as cfg
 from steps.agents.verify import GoalVerifier, VerifyParams
@@ -45,8 +44,7 @@ def test_a_view_of_the_goal_object_verifies_and_another_object_does_not(tiny_wor
     by_object = {}
     for e in episodes:
         by_object.setdefault(e.goal_object_id, e)
-    if len(by_object) < 2:
-        pytest.skip("the tiny world's episodes have one goal object")
+    assert len(by_object) >= 2, "the tiny world's episodes must have two goal objects for this test"
     (a, ea), (b, _) = list(by_object.items())[:2]
     own, other = verifier.score(ea.episode_id, frames[a]), verifier.score(ea.episode_id, frames[b])
     assert own >= 30 and own > 3 * max(other, 1), (own, other)

@@ -94,7 +94,8 @@ def test_files_round_trip(default_scene, tmp_path):
     assert (loaded.navigable == grid.navigable).all() and loaded.cell == grid.cell
     assert load_metadata(paths.scene_json)["scene_id"] == name
     assert not list(tmp_path.glob("*.tmp*"))
-    trimesh = pytest.importorskip("trimesh", reason="trimesh (a test extra) is not installed")
+    import trimesh  # a test extra (make setup installs it)
+
     loaded_scene = trimesh.load(paths.glb, force="scene")
     # A standard glTF reader sees the same triangles.
     assert sum(len(g.faces) for g in loaded_scene.dump()) == sum(p.triangle_count for o in scene.objects for p in o.parts)
