@@ -14,7 +14,7 @@ rule mapping:
         stats="results/{split}/{scene}/{variant}/map_stats.json",
     params:
         config_json=variant_json("mapping"),
-    threads: 2
+    threads: 1  # per-scene job: two scenes side by side on 2 cores beat one scene on two threads
     resources:
         mem_mb=attempt_mem_mb(6000),
         runtime=120,

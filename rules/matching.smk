@@ -11,7 +11,7 @@ rule render_features:
         "results/{split}/{scene}/{variant}/render_features.h5",
     params:
         config_json=variant_json("render_features"),
-    threads: 2
+    threads: 1  # per-scene job: two scenes side by side on 2 cores beat one scene on two threads
     resources:
         mem_mb=attempt_mem_mb(3000),
         runtime=60,
@@ -34,7 +34,7 @@ rule goal_features:
         "results/{split}/{scene}/{variant}/goal_features.h5",
     params:
         config_json=variant_json("goal_features"),
-    threads: 2
+    threads: 1  # per-scene job: two scenes side by side on 2 cores beat one scene on two threads
     resources:
         mem_mb=attempt_mem_mb(3000),
         runtime=30,
@@ -61,7 +61,7 @@ rule match_goals:
     params:
         config_json=variant_json("match_goals"),
         optional=match_optional_args,
-    threads: 2
+    threads: 1  # per-scene job: two scenes side by side on 2 cores beat one scene on two threads
     resources:
         mem_mb=attempt_mem_mb(3000),
         runtime=60,

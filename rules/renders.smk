@@ -12,7 +12,7 @@ rule render_instances:
     params:
         config_json=variant_json("render_instances"),
         gt_args=render_gt_args,
-    threads: 2
+    threads: 1  # per-scene job: two scenes side by side on 2 cores beat one scene on two threads
     resources:
         mem_mb=attempt_mem_mb(4000),
         runtime=60,
