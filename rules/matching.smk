@@ -61,7 +61,7 @@ rule match_goals:
     params:
         config_json=variant_json("match_goals"),
         optional=match_optional_args,
-    threads: 1  # per-scene job: two scenes side by side on 2 cores beat one scene on two threads
+    threads: 2  # LightGlue per episode: the stage reports its latency (2 s per episode on 2 cores; 1 thread doubles it)
     resources:
         mem_mb=attempt_mem_mb(3000),
         runtime=60,
