@@ -2,14 +2,16 @@
 
     OMP_WAIT_POLICY=passive python bench/bench_classifier.py --views V1.h5 V2.h5 ... \\
         --goal-images results/val/*/goal_images.h5 [--all-goals-cache /tmp/val_all_goals.npz] \\
-        [--objects 1.0 0.5] [--views-per-object 80 20] [--override '{"train": {"epochs": 8}}'] [--threads 2]
+        [--objects 1.0 0.5] [--views-per-object 80 20] [--override '{"train": {"epochs": 8}}'] [--threads 2] \\
+        [--episodes results/world/episodes/val/content/*.json.gz --dominant]
 
 Trains the configured classifier (config/config.yaml's ``classifier`` section, ``--override``
 deep-merged over it) on subsets of the views files: a share of each category's objects (always at
 least one) and at most so many views per object. Each trained model is scored on the val goal
 images (the episodes' ones, ``goal_images.h5``) and, with ``--all-goals-cache``, on every image goal
 of the val goals (rendered once with the built-in simulator from ``--episodes`` and cached),
-a larger sample of the same distribution. Prints one table row per subset.
+a larger sample of the same distribution. Prints one table row per subset. ``--dominant`` also
+scores a reference rule without training: the goal category that covers most of each image.
 """
 
 from __future__ import annotations
@@ -75,6 +77,41 @@ def all_val_goals(episodes: list[Path], scene_root: Path, cache: Path) -> tuple[
     return images, labels
 
 
+def dominant_categories(episodes: list[Path], scene_root: Path, size: int = 128
+                        ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Per image goal of the val goals (the order of :func:`all_val_goals`): the goal category whose
+    objects cover the most pixels of the simulator's object-id image at ``size`` px (-1: none shown),
+    its true category and how many goal categories the image shows. A classifier that finds the categories in the image but cannot know which
+    object the episode means does no better than this rule: a reference, not a bound."""
+    from steps.datasets.iin import read_scene_episodes
+    from steps.sim.builtin import BuiltinSimulator
+    from steps.sim.params import simulator_params
+    from steps.world.episodes import goal_camera
+    from steps.world.files import ScenePaths
+
+    config = cfg.load(cfg.DEFAULT_CONFIG_PATH)
+    dominant, labels, shown = [], [], []
+    for path in episodes:
+        content = read_scene_episodes(path)
+        scene = path.name.split(".")[0]
+        with BuiltinSimulator(simulator_params(config), ScenePaths(scene_root / scene, scene)) as sim:
+            lut = {i: GOAL_CATEGORIES.index(o.category) for i, o in sim.semantic_objects().items()
+                   if o.category in GOAL_CATEGORIES}
+            renderer = sim.renderer
+            for goal in content.goals.values():
+                for image_goal in goal.image_goals:
+                    ids = renderer.render(goal_camera(image_goal), size, size, float(image_goal.hfov)).object_id
+                    area = np.zeros(len(GOAL_CATEGORIES))
+                    values, counts = np.unique(ids, return_counts=True)
+                    for value, count in zip(values, counts):
+                        if int(value) in lut:
+                            area[lut[int(value)]] += count
+                    dominant.append(int(area.argmax()) if area.any() else -1)
+                    labels.append(GOAL_CATEGORIES.index(goal.object_category))
+                    shown.append(int((area > 0).sum()))
+    return np.array(dominant), np.array(labels), np.array(shown)
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--views", type=Path, nargs="+", required=True)
@@ -87,6 +124,10 @@ def main() -> None:
     parser.add_argument("--override", default="{}", help="JSON deep-merged over the classifier section")
     parser.add_argument("--threads", type=int, default=2)
     parser.add_argument("--save-models", type=Path, help="folder to keep each trained model in")
+    parser.add_argument("--dominant", action="store_true",
+                        help="also score the rule 'the goal category covering most of the image' on every val image goal "
+                             "(needs --episodes; the simulator's object ids, no training)")
+    parser.add_argument("--only-dominant", action="store_true", help="--dominant, and train nothing")
     args = parser.parse_args()
     logging.basicConfig(level=logging.INFO, format="%(asctime)s %(message)s", stream=sys.stderr)
 
@@ -102,6 +143,17 @@ def main() -> None:
     extra = None
     if args.all_goals_cache:
         extra = all_val_goals(args.episodes, args.scene_root, args.all_goals_cache)
+    if args.dominant or args.only_dominant:
+        if not args.episodes:
+            parser.error("--dominant needs --episodes (the val content files)")
+        dominant, truth, shown = dominant_categories(args.episodes, args.scene_root)
+        d = scores(truth, np.where(dominant < 0, 0, dominant))
+        print(f"rule 'the goal category covering most pixels', all {len(truth)} val image goals: accuracy {d.accuracy:.3f}, "
+              f"balanced {d.balanced_accuracy:.3f}, per category {' '.join(f'{v:.2f}' for v in d.per_category)}; "
+              f"{(shown > 1).mean():.2f} of the images show more than one goal category (mean {shown.mean():.2f})",
+              flush=True)
+        if args.only_dominant:
+            return
     print(f"classifier {json.dumps(config['classifier'], sort_keys=True)}")
     print(f"val goal images {len(goal_labels)}" + (f", all val image goals {len(extra[1])}" if extra else ""))
     header = ("objects", "views/obj", "train objects", "train views", "epochs", "seconds", "val acc", "val bal",

@@ -432,11 +432,15 @@ def test_real_goal_image_and_geodesics(real_sim):
 
 @habitat
 def test_real_oracle_reaches_the_goal(real_sim):
-    e = _real_episode(real_sim)
-    real_sim.reset(e, render=False)
-    d0 = real_sim.geodesic_distance(np.array(e.start_position), np.array([v.position for v in e.goal.view_points]))
-    if not math.isfinite(d0):
-        pytest.skip("random start and goal are on different islands")
+    # Random start and goal can fall on different islands of the navmesh: draw until a pair is
+    # connected (a scene where 20 draws never connect is a failure of its own).
+    for _ in range(20):
+        e = _real_episode(real_sim)
+        real_sim.reset(e, render=False)
+        d0 = real_sim.geodesic_distance(np.array(e.start_position), np.array([v.position for v in e.goal.view_points]))
+        if math.isfinite(d0):
+            break
+    assert math.isfinite(d0), "20 random start/goal pairs of the test scene were never connected"
     assert run_episode(real_sim, OracleAgent(real_sim), e).metrics.success == 1.0
 
 
