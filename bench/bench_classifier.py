@@ -80,9 +80,10 @@ def all_val_goals(episodes: list[Path], scene_root: Path, cache: Path) -> tuple[
 def dominant_categories(episodes: list[Path], scene_root: Path, size: int = 128
                         ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Per image goal of the val goals (the order of :func:`all_val_goals`): the goal category whose
-    objects cover the most pixels of the simulator's object-id image at ``size`` px (-1: none shown),
-    its true category and how many goal categories the image shows. A classifier that finds the categories in the image but cannot know which
-    object the episode means does no better than this rule: a reference, not a bound."""
+    objects cover the most pixels of the simulator's object-id image at ``size`` px (-1: none
+    shown), its true category and how many goal categories the image shows. A classifier that
+    finds every category in the image but cannot know which object the episode means does about
+    as well as this rule: a reference, not a bound."""
     from steps.datasets.iin import read_scene_episodes
     from steps.sim.builtin import BuiltinSimulator
     from steps.sim.params import simulator_params
@@ -147,7 +148,7 @@ def main() -> None:
         if not args.episodes:
             parser.error("--dominant needs --episodes (the val content files)")
         dominant, truth, shown = dominant_categories(args.episodes, args.scene_root)
-        d = scores(truth, np.where(dominant < 0, 0, dominant))
+        d = scores(truth, np.where(dominant < 0, (truth + 1) % len(GOAL_CATEGORIES), dominant))  # none shown: wrong
         print(f"rule 'the goal category covering most pixels', all {len(truth)} val image goals: accuracy {d.accuracy:.3f}, "
               f"balanced {d.balanced_accuracy:.3f}, per category {' '.join(f'{v:.2f}' for v in d.per_category)}; "
               f"{(shown > 1).mean():.2f} of the images show more than one goal category (mean {shown.mean():.2f})",
