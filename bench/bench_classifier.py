@@ -52,26 +52,33 @@ def subset(views: ViewSet, object_share: float, views_per_object: int, seed: int
     return ViewSet(views.images[rows], views.labels[rows], [views.object_keys[r] for r in rows], views.sources)
 
 
-def all_val_goals(episodes: list[Path], scene_root: Path, cache: Path) -> tuple[np.ndarray, np.ndarray]:
-    """Every image goal of the val goals: (uint8 [M, H, W, 3], labels int [M]), cached in ``cache``."""
-    if cache.is_file():
-        data = np.load(cache)
-        return data["images"], data["labels"]
+def val_image_goals(episodes: list[Path], scene_root: Path):
+    """Yield (simulator, goal, image goal) for every image goal of the val goals, scene by scene
+    (one simulator open at a time): the order of :func:`all_val_goals` and :func:`dominant_categories`."""
     from steps.datasets.iin import read_scene_episodes
     from steps.sim.builtin import BuiltinSimulator
     from steps.sim.params import simulator_params
     from steps.world.files import ScenePaths
 
     config = cfg.load(cfg.DEFAULT_CONFIG_PATH)
-    images, labels = [], []
     for path in episodes:
         content = read_scene_episodes(path)
         scene = path.name.split(".")[0]
         with BuiltinSimulator(simulator_params(config), ScenePaths(scene_root / scene, scene)) as sim:
             for goal in content.goals.values():
                 for image_goal in goal.image_goals:
-                    images.append(sim.render_goal_image(image_goal))
-                    labels.append(GOAL_CATEGORIES.index(goal.object_category))
+                    yield sim, goal, image_goal
+
+
+def all_val_goals(episodes: list[Path], scene_root: Path, cache: Path) -> tuple[np.ndarray, np.ndarray]:
+    """Every image goal of the val goals: (uint8 [M, H, W, 3], labels int [M]), cached in ``cache``."""
+    if cache.is_file():
+        data = np.load(cache)
+        return data["images"], data["labels"]
+    images, labels = [], []
+    for sim, goal, image_goal in val_image_goals(episodes, scene_root):
+        images.append(sim.render_goal_image(image_goal))
+        labels.append(GOAL_CATEGORIES.index(goal.object_category))
     images, labels = np.stack(images), np.array(labels)
     np.savez(cache, images=images, labels=labels)
     return images, labels
@@ -84,32 +91,25 @@ def dominant_categories(episodes: list[Path], scene_root: Path, size: int = 128
     shown), its true category and how many goal categories the image shows. A classifier that
     finds every category in the image but cannot know which object the episode means does about
     as well as this rule: a reference, not a bound."""
-    from steps.datasets.iin import read_scene_episodes
-    from steps.sim.builtin import BuiltinSimulator
-    from steps.sim.params import simulator_params
     from steps.world.episodes import goal_camera
-    from steps.world.files import ScenePaths
 
-    config = cfg.load(cfg.DEFAULT_CONFIG_PATH)
     dominant, labels, shown = [], [], []
-    for path in episodes:
-        content = read_scene_episodes(path)
-        scene = path.name.split(".")[0]
-        with BuiltinSimulator(simulator_params(config), ScenePaths(scene_root / scene, scene)) as sim:
-            lut = {i: GOAL_CATEGORIES.index(o.category) for i, o in sim.semantic_objects().items()
-                   if o.category in GOAL_CATEGORIES}
-            renderer = sim.renderer
-            for goal in content.goals.values():
-                for image_goal in goal.image_goals:
-                    ids = renderer.render(goal_camera(image_goal), size, size, float(image_goal.hfov)).object_id
-                    area = np.zeros(len(GOAL_CATEGORIES))
-                    values, counts = np.unique(ids, return_counts=True)
-                    for value, count in zip(values, counts):
-                        if int(value) in lut:
-                            area[lut[int(value)]] += count
-                    dominant.append(int(area.argmax()) if area.any() else -1)
-                    labels.append(GOAL_CATEGORIES.index(goal.object_category))
-                    shown.append(int((area > 0).sum()))
+    lut, lut_of = None, None  # object id -> category index + 1 (0: no goal category), per simulator
+    for sim, goal, image_goal in val_image_goals(episodes, scene_root):
+        if lut_of is not sim:
+            objects = sim.semantic_objects()
+            lut = np.zeros(max(objects, default=0) + 1, np.int64)
+            for object_id, obj in objects.items():
+                if obj.category in GOAL_CATEGORIES:
+                    lut[object_id] = GOAL_CATEGORIES.index(obj.category) + 1
+            lut_of = sim
+        ids = sim.renderer.render(goal_camera(image_goal), size, size, float(image_goal.hfov)).object_id  # [S, S]
+        ids = np.asarray(ids, np.int64).ravel()
+        known = (ids >= 0) & (ids < len(lut))
+        area = np.bincount(lut[ids[known]], minlength=len(GOAL_CATEGORIES) + 1)[1:]  # pixels per category
+        dominant.append(int(area.argmax()) if area.any() else -1)
+        labels.append(GOAL_CATEGORIES.index(goal.object_category))
+        shown.append(int((area > 0).sum()))
     return np.array(dominant), np.array(labels), np.array(shown)
 
 
