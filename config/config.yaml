@@ -285,6 +285,8 @@ matching:                   # goal image vs per-instance renders: match tables a
     centre_sigma: 0.3       # visibility weight: a Gaussian of 0.3 x resolution px about the centre
     min_visible: 1.0        # weighted pixels the best candidate needs (else i_max by Omega)
     prior_power: 0.0        # rank by visibility x p(category)^this (0: visibility alone)
+    min_object_coverage: 0.6  # a candidate fits the goal image if the view shows this share of its projection (IIN: 0.7-0.95)
+    min_frame_coverage: 0.01  # ... and fills this share of the view; the best-agreeing pose with a fitting candidate wins (both 0: no fit test)
   score: inliers            # Omega: matches (the paper) | inliers (RANSAC F; better in bench_matching)
   object_mask_dilate: 4     # px around the renders' object masks, for score object_inliers
   min_score: 0              # best Omega below this selects no instance
@@ -330,7 +332,7 @@ navigation:                 # the GaussNav agent (docs/navigation.md)
 tables:                     # which variants fill which of the paper's tables (results/<split>/tables/)
   reference: default        # rows are compared (paired, same episodes) with this variant
   main: [default, gt_match, gt_goal]
-  ablations: [default, paper_match, training_views, classifier, top1, uniform_prior, no_match, no_nvs, sift, gt_match, gt_goal, noisy_seg, verify]
+  ablations: [default, paper_match, no_fit, training_views, classifier, top1, uniform_prior, no_match, no_nvs, sift, gt_match, gt_goal, noisy_seg, verify]
   error_analysis: [default, gt_match, gt_goal]
   nvs: [no_nvs, gt_nvs_1, nvs_h3, nvs_h5, default, nvs_v5, gt_nvs_h3, gt_nvs_h5, gt_nvs_v3, gt_nvs_v5]
   classifier: {with: classifier, without: default}
@@ -348,6 +350,7 @@ tables:                     # which variants fill which of the paper's tables (r
     top1: GaussNav, predicted category only
     top2: GaussNav, two most probable categories
     paper_match: GaussNav, i_max by matches (no goal-camera localization)
+    no_fit: GaussNav, localized view without the goal-image fit test
     object_score: GaussNav, inliers on the object, top 6 re-scored
     training_views: GaussNav, training views only (no object-centred views)
     classifier: GaussNav, candidates of the three most probable categories
@@ -374,6 +377,7 @@ variants:                   # the paper's ablations: name -> overrides (README, 
   top1: {matching: {use_classifier: true, top_categories: 1}}   # candidates of the predicted category only (the paper's use of the classifier)
   top2: {matching: {use_classifier: true, top_categories: 2}}   # candidates of the two most probable categories
   paper_match: {matching: {localize: {enabled: false}, rescore: {top_k: 2}}}   # the paper's i_max: the most matches (RANSAC inliers), no goal-camera localization
+  no_fit: {matching: {localize: {min_object_coverage: 0.0, min_frame_coverage: 0.0}}}   # the localized view without the goal-image fit test: best colour agreement, most visible candidate
   object_score: {matching: {score: object_inliers, rescore: {top_k: 6}}}   # Omega: RANSAC inliers on the instance itself, six renders re-scored
   training_views: {renders: {view_source: training}}      # renders from the training views only (the paper), no object-centred cameras
   uniform_prior: {classifier: {predict: {prior: uniform}}, matching: {use_classifier: true}}   # the classifier variant without the training objects' prior

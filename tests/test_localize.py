@@ -8,6 +8,8 @@ matcher's job is tested elsewhere (tests/test_matching.py).
 
 from __future__ import annotations
 
+import dataclasses
+
 import numpy as np
 import pytest
 import torch
@@ -168,3 +170,46 @@ def test_centre_weights_and_agreement():
 def test_rank_by_visibility_keeps_the_visible_most_first():
     assert rank_by_visibility({3: 5.0, 1: 5.0, 2: 9.0, 7: 0.5}, 1.0) == [2, 1, 3]
     assert rank_by_visibility({3: 0.5}, 1.0) == []
+
+
+FIT = dataclasses.replace(PARAMS, min_object_coverage=0.6, min_frame_coverage=0.01)
+
+
+def test_coverage_is_the_shown_share_of_the_projection(scene):
+    """A copy wholly in view shows nearly all of its projection (the floor's Gaussians hide a little
+    of its foot); one centred on the frame's edge about half; the estimate is the visible member
+    weight over the members rendered alone on a wider image plane."""
+    tensors, members = scene
+    localizer = GoalLocalizer(FIT, tensors, members, np.zeros((1, 8, 8)), np.eye(4)[None], np.eye(3), seed=0)
+    size = 128
+    k = intrinsics(size, size, HFOV)
+    whole = c2w_habitat_to_w2c_opencv(camera_at(CHAIRS[0] + np.array([0.0, 0.4, 2.0]), CHAIRS[0]))
+    _, _, pixels = localizer.render(whole, k, size, [0, 1])
+    assert 0.85 < localizer.coverage(whole, k, size, 0, float(pixels[0])) <= 1.0
+    aim = CHAIRS[0] + np.array([0.0, 0.0, 2.0]) + np.array([np.tan(np.radians(HFOV / 2)) * 2.0, 0.4, -2.0])
+    edge = c2w_habitat_to_w2c_opencv(camera_at(CHAIRS[0] + np.array([0.0, 0.4, 2.0]), aim))  # chair centre on the left edge
+    _, _, pixels = localizer.render(edge, k, size, [0, 1])
+    assert 0.35 < localizer.coverage(edge, k, size, 0, float(pixels[0])) < 0.65
+    assert localizer.coverage(edge, k, size, 0, 0.0) == 0.0
+
+
+def test_the_fit_test_picks_the_candidate_framed_like_a_goal_image(scene):
+    """From close beside one copy, the view holds a sliver of it near the centre (most of it is out
+    of frame) and the other copy whole further off. The most visible copy does not fit a goal
+    image, the other does, and the selection may pick only the fitting one."""
+    tensors, members = scene
+    rng = np.random.default_rng(7)
+    size = 128
+    goal = camera_at(np.array([-0.8, 0.6, -1.8]), np.array([-0.3, 0.45, -2.5]))
+    render = camera_at([0.0, 1.2, 1.0], [0.0, 0.8, -3.0])
+    depth, k_render, world, pixels = correspondences(scene, render, goal, size, rng, outliers=0.1)
+    k_goal = intrinsics(size, size, HFOV)
+    goal_small = render_poses(tensors, None, [goal], intrinsics(64, 64, HFOV), 64, 64).rgb[0].astype(np.float32) / 255
+    for params, fitting in ((FIT, (1,)), (PARAMS, ())):
+        localizer = GoalLocalizer(params, tensors, members, depth[None], render[None], k_render, seed=0)
+        found = localizer.localize(goal_small, k_goal, size, [(0, world, pixels)], [0, 1])
+        assert found is not None and found.fitting == fitting
+        assert rank_by_visibility(found.visibility, params.min_visible)[0] == 0  # the centre copy is the most visible
+        picked = rank_by_visibility(found.selectable(), params.min_visible)[0]
+        assert picked == (1 if fitting else 0)
+    assert found.coverage == {}  # no fit test: nothing estimated

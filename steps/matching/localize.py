@@ -16,7 +16,16 @@ render are 2D (goal image) - 3D (world) correspondences:
 4. In that render, composite the candidates' member weights (one feature channel per candidate,
    occlusion by every other Gaussian included, as ``steps.renders.render`` does for one instance)
    and weight the pixels by a centred Gaussian (goal images aim at their object, with jitter):
-   the candidate with the largest weighted visibility is the goal (:func:`candidate_visibility`).
+   the candidate with the largest weighted visibility is the goal.
+5. The goal-image fit test (``min_object_coverage``, ``min_frame_coverage``): an IIN goal image
+   shows most of its object (the generator keeps views that show 0.7-0.95 of the object's
+   projection and fill more than 0.02 + 0.0232 x its surface area of the frame). A candidate fits
+   when the view from the hypothesis shows at least ``min_object_coverage`` of its unoccluded
+   projection (:meth:`GoalLocalizer.coverage`: its visible member weight over that of its members
+   rendered alone on an image plane three times as wide) and fills ``min_frame_coverage`` of the
+   view. The hypothesis kept is the best-agreeing one among those with a fitting candidate (a
+   wrong pose rarely frames any candidate as a goal image frames its object), and the candidate
+   is chosen among the fitting ones; where no hypothesis has one, steps 3-4 decide alone.
 
 Camera conventions: renders store habitat camera-to-world poses (+y up, looking along -z); PnP
 and the rasterizer work in OpenCV axes (+y down, looking along +z), converted by
@@ -26,7 +35,7 @@ and the rasterizer work in OpenCV axes (+y down, looking along +z), converted by
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import cv2
 import numpy as np
@@ -62,6 +71,12 @@ class Localization:
     agreement: float  # colour NCC of the map's render and the goal image, in [-1, 1]
     hypotheses: int  # hypotheses tried
     visibility: dict[int, float]  # candidate instance -> centre-weighted visible member weight (pixels)
+    coverage: dict[int, float] = field(default_factory=dict)  # candidate -> estimated object coverage (those tested)
+    fitting: tuple[int, ...] = ()  # candidates that pass the goal-image fit test (empty: none, or no test)
+
+    def selectable(self) -> dict[int, float]:
+        """Visibility of the candidates the selection may pick: the fitting ones, or all without any."""
+        return {i: self.visibility[i] for i in self.fitting} if self.fitting else dict(self.visibility)
 
 
 def lift_render_points(points: np.ndarray, feature_size: tuple[int, int], depth: np.ndarray, intrinsics: np.ndarray,
@@ -161,12 +176,48 @@ class GoalLocalizer:
         return out.colour.clamp(0.0, 1.0).cpu().numpy(), out.semantics[..., :-1].cpu().numpy()
 
     def render(self, w2c: np.ndarray, goal_intrinsics: np.ndarray, goal_width: int,
-               candidates: list[int]) -> tuple[np.ndarray, np.ndarray]:
+               candidates: list[int]) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """(float32 [S, S, 3] colour of :meth:`view`, float64 [C] each candidate's centre-weighted
-        member weight: its visibility, in weighted pixels)."""
+        member weight: its visibility, in weighted pixels, float64 [C] its unweighted member weight:
+        the pixels it covers)."""
         colour, weight = self.view(w2c, goal_intrinsics, goal_width, candidates)
-        visible = (weight.astype(np.float64) * self.weights[..., None]).sum(axis=(0, 1))  # [C]
-        return colour, visible
+        weight = weight.astype(np.float64)  # [S, S, C]
+        visible = (weight * self.weights[..., None]).sum(axis=(0, 1))  # [C]
+        return colour, visible, weight.sum(axis=(0, 1))
+
+    @torch.no_grad()
+    def coverage(self, w2c: np.ndarray, goal_intrinsics: np.ndarray, goal_width: int, instance: int,
+                 pixels: float) -> float:
+        """Estimated object coverage of ``instance`` in the view from ``w2c``: ``pixels`` (its
+        member weight in that view at ``resolution``, occlusion included) over the member weight of
+        its Gaussians rendered alone on an image plane three times as wide (the same focal length,
+        at half the resolution; in pixels of the view). As the episode generator measures it
+        (steps.world.episodes.coverage). 0 when its members project nowhere."""
+        s = self.params.resolution
+        wide = (3 * s) // 2  # [wide, wide] pixels: 3 x the view's side at half its resolution
+        k = np.asarray(goal_intrinsics, np.float64) * (s / goal_width) * 0.5
+        k[0, 2] = k[1, 2] = wide / 2.0
+        k[2, 2] = 1.0
+        device = self.tensors.means.device
+        alone = self.tensors.subset(torch.as_tensor(np.asarray(self.members[instance], np.int64), device=device))
+        logits = torch.full((len(alone), 1), MEMBER_LOGIT, dtype=torch.float32, device=device)  # [M, 1]
+        cam = Camera(torch.as_tensor(k, dtype=torch.float32, device=device),
+                     torch.as_tensor(w2c, dtype=torch.float32, device=device), wide, wide)
+        out = rasterize(alone.means, alone.log_radii, alone.logit_opacities, alone.colours, cam, logits,
+                        settings=SETTINGS)
+        total = float(out.semantics[..., 0].sum()) * 4.0  # half resolution: one pixel there is four here
+        return pixels / total if total > 0 else 0.0
+
+    def fitting(self, w2c: np.ndarray, goal_intrinsics: np.ndarray, goal_width: int, candidates: list[int],
+                pixels: np.ndarray) -> tuple[dict[int, float], tuple[int, ...]]:
+        """(estimated coverage of each candidate filling ``min_frame_coverage`` of the view, the
+        candidates that also reach ``min_object_coverage``); ``pixels`` [C] their member weight."""
+        p = self.params
+        frame = float(p.resolution * p.resolution)
+        coverage = {instance: self.coverage(w2c, goal_intrinsics, goal_width, instance, float(v))
+                    for instance, v in zip(candidates, pixels.tolist())
+                    if v > 0 and v / frame >= p.min_frame_coverage}
+        return coverage, tuple(i for i, c in coverage.items() if c >= p.min_object_coverage)
 
     def localize(self, goal_small: np.ndarray, goal_intrinsics: np.ndarray, goal_width: int,
                  correspondences: list[tuple[int, np.ndarray, np.ndarray]], candidates: list[int]) -> Localization | None:
@@ -181,10 +232,17 @@ class GoalLocalizer:
             sets += correspondences
         hypotheses = [h for source, world, pixels in sets
                       if (h := solve_goal_pose(world, pixels, goal_intrinsics, self.params, self.seed, source)) is not None]
-        best: Localization | None = None
+        best: Localization | None = None  # by agreement alone
+        best_fitting: Localization | None = None  # by agreement among those with a fitting candidate
         for h in hypotheses:
-            colour, visible = self.render(h.w2c, goal_intrinsics, goal_width, candidates)
+            colour, visible, pixels = self.render(h.w2c, goal_intrinsics, goal_width, candidates)
             agreement = colour_agreement(colour, goal_small)
+            coverage, fitting = self.fitting(h.w2c, goal_intrinsics, goal_width, candidates, pixels) \
+                if self.params.checks_fit else ({}, ())
+            found = Localization(h, agreement, len(hypotheses), dict(zip(candidates, visible.tolist())), coverage,
+                                 fitting)
             if best is None or agreement > best.agreement:
-                best = Localization(h, agreement, len(hypotheses), dict(zip(candidates, visible.tolist())))
-        return best
+                best = found
+            if fitting and (best_fitting is None or agreement > best_fitting.agreement):
+                best_fitting = found
+        return best_fitting or best

@@ -6,7 +6,8 @@
   OpenCV SIFT ratio test) re-scores the top ``rescore.top_k`` (all with 0); i_max follows
   (:func:`steps.matching.selection.select_instance`). With ``localize.enabled`` the re-scored
   matches localize the goal camera in the map and the candidate centred in its view is selected
-  instead (:mod:`steps.matching.localize`; i_max when no pose or no visible candidate is found).
+  instead, among the candidates that fit the goal image where any does (:mod:`steps.matching.localize`;
+  i_max when no pose or no visible candidate is found).
 - ``random`` (:class:`RandomMatcher`): a candidate instance drawn uniformly, seeded by
   (seed, scene, episode id).
 - ``oracle`` (:class:`OracleMatcher`, evaluation only): the true instance of the goal object, from
@@ -180,7 +181,7 @@ class FeatureMatcher:
             localization = self.localizer.localize(self.goal_thumbnails[episode.goal_index], k_goal, width,
                                                    correspondences, list(episode.candidates))
             if localization is not None:
-                weighted = localization.visibility
+                weighted = localization.selectable()  # the candidates that fit the goal image, if any
                 if episode.prior and p.localize.prior_power > 0:
                     prior = dict(zip(episode.candidates, episode.prior))
                     weighted = {i: v * prior[i] ** p.localize.prior_power for i, v in weighted.items()}

@@ -90,6 +90,12 @@ class LocalizeParams:
     centre_sigma: float  # the visibility's centre weight: a Gaussian of this x resolution px
     min_visible: float  # weighted pixels the best candidate needs; below, i_max by Omega decides
     prior_power: float  # visibility x p(category)^this ranks the candidates (0: visibility alone)
+    min_object_coverage: float = 0.0  # a candidate fits the goal image when the view shows this share of its projection
+    min_frame_coverage: float = 0.0  # ... and it fills this share of the view (both 0: no fit test, every visible candidate)
+
+    @property
+    def checks_fit(self) -> bool:
+        return self.min_object_coverage > 0 or self.min_frame_coverage > 0
 
 
 @dataclass(frozen=True)

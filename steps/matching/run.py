@@ -60,7 +60,7 @@ SELECTION_COLUMNS = ("scene", "episode_id", "goal_index", "goal_image_id", "pred
                      "candidates", "candidate_instances", "candidate_renders", "rescored", "goal_keypoints",
                      "selected_instance", "best_matches", "second_matches", "seconds", "status", "ranking",
                      "selected_by", "pose_hypotheses", "pose_inliers", "pose_agreement", "goal_camera_x", "goal_camera_y",
-                     "goal_camera_z", "selected_visibility")
+                     "goal_camera_z", "selected_visibility", "selected_coverage", "fitting_candidates")
 
 
 # ----------------------------------------------------------------------------- features
@@ -232,8 +232,10 @@ def selection_table(scene: str, results: list[EpisodeResult]) -> pd.DataFrame:
     for r in results:
         e, m, loc = r.episode, r.match, r.match.localization
         pose = (loc.hypotheses, loc.pose.inliers, round(loc.agreement, 6), *np.round(loc.pose.position, 6).tolist(),
-                round(loc.visibility.get(m.selection.instance, 0.0), 4)) if loc is not None \
-            else (0, 0, np.nan, np.nan, np.nan, np.nan, np.nan)
+                round(loc.visibility.get(m.selection.instance, 0.0), 4),
+                round(loc.coverage[m.selection.instance], 4) if m.selection.instance in loc.coverage else np.nan,
+                ";".join(str(i) for i in loc.fitting)) if loc is not None \
+            else (0, 0, np.nan, np.nan, np.nan, np.nan, np.nan, np.nan, "")
         rows.append((scene, e.episode_id, e.goal_index, r.goal_image_id, r.predicted_category, e.category,
                      len(e.candidates), ";".join(str(i) for i in e.candidates), len(m.rows),
                      sum(row.rescored for row in m.rows), m.goal_keypoints, m.selection.instance, m.selection.best,
