@@ -145,7 +145,8 @@ def test_replans_after_a_blocked_step_and_reaches_the_goal(tmp_path):
     assert result.metrics.collisions >= 1 and record["replans"] >= 1  # it walked into the unmapped pillar
     assert result.metrics.success == 1.0 and record["stop_reason"] == "arrived"
     first_blocked = next(s for s in result.trajectory if s["collided"])
-    assert 1.3 < first_blocked["x"] < 1.8 - 0.17 + 0.02  # stopped in front of the pillar, on the straight line
+    # stopped at the pillar (x 1.8) less the agent's radius, within one navigable cell, on the straight line
+    assert first_blocked["x"] == pytest.approx(1.8 - 0.17, abs=CELL / 2) and first_blocked["z"] == pytest.approx(1.5)
     after = [s for s in result.trajectory if s["step"] > first_blocked["step"]]
     assert sum(s["collided"] for s in after) <= 2  # the replanned path goes around it
     # Without the pillar the same episode is collision-free and shorter.

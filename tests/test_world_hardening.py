@@ -158,8 +158,9 @@ def test_goal_cameras_are_sampled_as_habitats_generator_does(tiny_world):
     radii = camera_radii(params)
     assert radii is not None and np.allclose(radii, [0.5, 1.0, 1.5, 2.0])
     seen_radii = set()
+    counts = [len(goal.image_goals) for goal in content.goals.values()]
+    assert min(counts) >= 1 and max(counts) == params.image_goals_per_object  # the quota is filled where views allow
     for goal in content.goals.values():
-        assert 1 <= len(goal.image_goals) <= params.image_goals_per_object
         for ig in goal.image_goals:
             offset = np.array(ig.position) - np.array(goal.position)
             horizontal = float(np.hypot(offset[0], offset[2]))
