@@ -27,7 +27,8 @@ from steps.matching.selection import rank_by_visibility
 from steps.renders.render import MapTensors, render_poses
 
 PARAMS = LocalizeParams(enabled=True, min_inliers=12, reprojection_px=2.0, max_iters=1000, confidence=0.999,
-                        resolution=64, centre_sigma=0.3, min_visible=1.0, prior_power=0.0)
+                        resolution=64, centre_sigma=0.3, min_visible=1.0, prior_power=0.0,
+                        min_object_coverage=0.0, min_frame_coverage=0.0)  # no fit test; FIT below has one
 CHAIRS = (np.array([-1.0, 0.45, -2.5]), np.array([1.0, 0.45, -2.5]))
 HFOV = 70.0
 

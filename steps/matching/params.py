@@ -90,8 +90,8 @@ class LocalizeParams:
     centre_sigma: float  # the visibility's centre weight: a Gaussian of this x resolution px
     min_visible: float  # weighted pixels the best candidate needs; below, i_max by Omega decides
     prior_power: float  # visibility x p(category)^this ranks the candidates (0: visibility alone)
-    min_object_coverage: float = 0.0  # a candidate fits the goal image when the view shows this share of its projection
-    min_frame_coverage: float = 0.0  # ... and it fills this share of the view (both 0: no fit test, every visible candidate)
+    min_object_coverage: float  # a candidate fits the goal image when the view shows this share of its projection
+    min_frame_coverage: float  # ... and it fills this share of the view (both 0: no fit test, every visible candidate)
 
     @property
     def checks_fit(self) -> bool:
