@@ -106,3 +106,28 @@ def test_the_tables_fill_every_role_from_the_tiny_run(main_job, tiny_world, tmp_
     assert len(pd.read_csv(tmp_path / "ablations.csv")) == 1 and len(pd.read_csv(tmp_path / "error_analysis.csv")) == 1
     assert len(pd.read_csv(tmp_path / "classifier.csv")) == 4  # success and time, with and without
     assert "GaussNav again" in (tmp_path / "main_results.md").read_text()
+
+
+def test_a_rebuilt_goals_file_reruns_navigation(main_job, tiny_world, tmp_path):
+    """A goals.csv rebuilt with new content must rerun navigation even when the navigation job itself
+    (its parameters, code, inputs' names) is unchanged and only the goals were built, as when a table
+    target needs a variant's goals.csv but not its episodes. Snakemake decides this by the input being
+    newer than the output and its checksum differing from the one recorded at the navigation run.
+    The probe variant is this test's own, so the fixture's other artifacts stay as they are."""
+    def patch(variant_overrides: dict, name: str):
+        path = tmp_path / name
+        path.write_text(yaml.safe_dump({"variants": {"cache_probe": variant_overrides}}))
+        return str(path)
+
+    oracle_goal = patch({"grounding": {"source": "oracle_goal"}}, "oracle_goal.yaml")
+    oracle_match = patch({"matching": {"matcher": "oracle"}}, "oracle_match.yaml")
+    goals = main_job / f"results/val/{tiny_world.scene}/cache_probe/goals.csv"
+    snakemake(main_job, "results/val/cache_probe/metrics.csv", "--cores", "2", "--configfile", str(TINY_CONFIG), oracle_goal)
+    before = goals.read_text()
+    # Only the goals, with the true instance's box instead of the true object's box.
+    snakemake(main_job, str(goals.relative_to(main_job)), "--cores", "2", "--configfile", str(TINY_CONFIG), oracle_match)
+    assert goals.read_text() != before
+    result = snakemake(main_job, "-n", "results/val/cache_probe/metrics.csv", "--configfile", str(TINY_CONFIG), oracle_match)
+    output = result.stdout + result.stderr
+    assert set(planned_jobs(output)) == {"navigate", "variant_metrics"}
+    assert "Updated input files" in output and "goals.csv" in output
