@@ -1,7 +1,7 @@
 """Exploration coverage over many world seeds: world + frontier exploration only (no episodes, no map).
 
     python bench/sweep_coverage.py [--seeds 0-11] [--rooms 5 8] [--area 110 190] [--navigable 50 200]
-        [--out DIR] [--csv FILE] [config args]
+        [--out DIR] [--csv FILE] [--escape backtrack|retrace] [config args]
 
 For each seed: draws a scene as the world stage does (``steps.world.__main__.build_scene``: six
 goal categories, navigable area within ``--navigable``; the floor from ``--rooms`` / ``--area``,
@@ -19,6 +19,7 @@ from __future__ import annotations
 import argparse
 import copy
 import csv
+import dataclasses
 import math
 import sys
 import tempfile
@@ -62,7 +63,7 @@ def room_cells(grid, room) -> tuple[slice, slice]:
     return slice(max(r0, 0), r1 + 1), slice(max(c0, 0), c1 + 1)
 
 
-def sweep_one(config: dict, seed_index: int, out_dir: Path) -> dict:
+def sweep_one(config: dict, seed_index: int, out_dir: Path, escape: str = "backtrack") -> dict:
     name = f"sweep{seed_index:03d}"
     start = time.perf_counter()
     scene, grid, seed = build_scene(config, "sweep", name, seed_index)
@@ -76,6 +77,7 @@ def sweep_one(config: dict, seed_index: int, out_dir: Path) -> dict:
                       [float(v) for v in quat_from_yaw(rng.uniform(-math.pi, math.pi))], 0.0, 0.0, "chair", "0", 0)
     sim_params = simulator_params(config)
     params, keep = explorer_params(config)
+    params = dataclasses.replace(params, escape=escape)
     sim = open_simulator(sim_params, episode, paths.directory)
     recorder = PoseRecorder()
     result = explore(sim, episode, params, keep, recorder, progress=False)
@@ -132,6 +134,8 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--navigable", type=float, nargs=2, default=(50.0, 200.0), help="accepted navigable area, m^2")
     parser.add_argument("--out", type=Path, help="where the scenes are written (default: a temporary folder)")
     parser.add_argument("--csv", type=Path)
+    parser.add_argument("--escape", choices=("backtrack", "retrace"), default="backtrack",
+                        help="how a stuck explorer backs out (steps/explore/frontier.py; the pipeline's: backtrack)")
     add_config_arguments(parser)
     args = parser.parse_args(argv)
     config = copy.deepcopy(resolve_config(args))
@@ -142,7 +146,7 @@ def main(argv: list[str] | None = None) -> int:
     with tempfile.TemporaryDirectory(prefix="sweep_coverage_") as tmp:
         out_dir = args.out or Path(tmp)
         for index in parse_seeds(args.seeds):
-            row = sweep_one(config, index, out_dir)
+            row = sweep_one(config, index, out_dir, args.escape)
             rows.append(row)
             print(row, flush=True)
     table = markdown(rows)

@@ -9,7 +9,7 @@ import h5py
 import numpy as np
 import pytest
 
-from steps.explore.frontier import LOOP_RADIUS, LOOP_STEPS, FrontierExplorer
+from steps.explore.frontier import ESCAPE_BACK, LOOP_RADIUS, LOOP_STEPS, ROUTE_SAME, FrontierExplorer
 from steps.explore.occupancy import ExplorationMaps, OccupancyParams, back_project
 from steps.explore.run import FrameSelector, KeepParams
 from steps.explore.store import Frame, ObservationFileError, ObservationReader, ObservationWriter
@@ -206,6 +206,32 @@ def test_a_back_and_forth_loop_counts_as_stuck():
     straight = FrontierExplorer.__new__(FrontierExplorer)
     straight.trajectory, straight._loop_from = [np.array([0.1 * i, 0.0, 0.0]) for i in range(LOOP_STEPS)], 0
     assert 0.1 * LOOP_STEPS > LOOP_RADIUS and not straight._looping(straight.trajectory[-1])
+
+
+def test_the_retrace_escape_follows_the_path_back_without_its_loops():
+    """An agent that came in from the north and then went back and forth between two cells (the
+    trap of sweep seed 4: 600 steps between two cells beside a table, every frontier blacklisted in
+    turn) retraces its way in (escape: retrace): the route leads back north to a point ESCAPE_BACK away, without the
+    back-and-forth, and the first action turns towards the way it came."""
+    explorer = FrontierExplorer.__new__(FrontierExplorer)
+    explorer.maps = ExplorationMaps(OccupancyParams(0.05, 20.0, (0.35, 0.85), 4, 0.5, 5.0), np.zeros(3), 0.0)
+    explorer.params = type("P", (), {"turn_angle": 30.0, "escape": "retrace"})()
+    explorer._blocked, explorer._progress_anchor = {}, None
+    way_in = [np.array([0.0, 0.0, -2.0 + 0.25 * k]) for k in range(8)]  # north to south, ends at z = -0.25
+    a, b = np.array([0.0, 0.0, -0.25]), np.array([0.24, 0.0, -0.25])
+    explorer.trajectory = way_in + [a, b] * 12 + [b]
+    assert explorer._start_escape()
+    route, steps = explorer._escape
+    assert np.linalg.norm(route[-1] - b) >= ESCAPE_BACK
+    assert all(np.linalg.norm(p - q) >= ROUTE_SAME for i, p in enumerate(route) for q in route[i + 1:])  # no point twice
+    assert [float(p[2]) for p in route] == sorted((float(p[2]) for p in route), reverse=True)  # ever further north
+    assert np.linalg.norm(route[0] - a) < 1e-9  # first back to where it turned
+    # Facing south-east (away from a), the first action turns towards a; facing a, it moves.
+    row, col = explorer.maps.frame.world_to_cell(b[0], b[2])
+    towards_a = math.atan2(-(a[0] - b[0]), -(a[2] - b[2]))  # habitat yaw: forward is -z, yaw turns it left (+)
+    assert explorer._retrace_step(towards_a, (int(row), int(col))) == "move_forward"
+    assert explorer._retrace_step(towards_a + math.pi, (int(row), int(col))) in ("turn_left", "turn_right")
+    assert explorer._escape[1] == steps - 2
 
 
 # ----------------------------------------------------------------------------- the stage

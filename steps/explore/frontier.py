@@ -16,9 +16,13 @@ Failures handled:
   ``LOOP_STEPS`` steps within ``LOOP_RADIUS`` of the agent, as when two cells' plans send the agent
   back and forth between them, or no waypoint): the current goal is
   blacklisted (a disk of ``blacklist_radius``) and another frontier is chosen; when the agent made
-  no progress it first backs out along its own path (``ESCAPE_BACK`` metres of it, for at most
-  ``ESCAPE_STEPS`` steps), so that a spot it cannot leave forwards (a narrow gap between pieces of
-  furniture it keeps bumping into) does not blacklist every frontier in turn;
+  no progress it first backs out (for at most ``ESCAPE_STEPS`` steps), so that a spot it cannot
+  leave forwards (a narrow gap between pieces of furniture it keeps bumping into) does not
+  blacklist every frontier in turn. ``escape: backtrack`` plans on its map to the point
+  ``ESCAPE_BACK`` metres of travelled path back; ``escape: retrace`` steps back through the
+  positions it passed, loops cut out, to the latest one ``ESCAPE_BACK`` metres away in a straight
+  line (a pocket it squeezed into through a gap its dilated map closes, or after a back-and-forth
+  that travelled far without getting away, it leaves the way it came);
 - tight spots: where the obstacle map dilated by the agent radius and ``obstacle_margin`` leaves no
   frontier reachable, planning tries the agent radius alone, then ``TIGHT_CLEARANCE`` of it (the
   map's obstacle cells are coarser than the gaps the agent fits through), for any frontier when
@@ -34,6 +38,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from typing import Literal
 
 import cv2
 import numpy as np
@@ -45,8 +50,10 @@ from ..planning.fmm import action_towards, dilate, distance_field, heading_error
 from ..sim.interface import Action, Observation
 from .occupancy import ExplorationMaps, OccupancyParams
 
-ESCAPE_BACK = 0.75  # metres of its own path the agent backs out along when stuck
+ESCAPE_BACK = 0.75  # metres (straight-line) back along its own path the agent backs out to when stuck
 ESCAPE_STEPS = 24  # actions an escape may take
+ROUTE_SAME = 0.05  # metres: path positions this close are one point of the escape route
+ROUTE_REACHED = 0.1  # metres: an escape route point this near is reached
 TIGHT_CLEARANCE = 0.5  # share of the agent radius the last planning attempt keeps from mapped obstacles
 TRAPPED_M2 = 6.0  # the agent counts as in a pocket when less floor than this is reachable at its radius
 DOOR_FRONTIER_CELLS = 10  # out of a pocket, a plan at the agent radius goes only to frontiers at least this long (0.5 m: a doorway)
@@ -71,6 +78,9 @@ class ExplorerParams:
     blacklist_radius: float  # metres around an abandoned goal
     initial_spin: bool  # look all around before the first frontier
     blocked_ahead: tuple[float, float] = (0.20, 0.30)  # metres ahead marked after a collision (a constant, not configured)
+    # How a stuck agent backs out (module docstring). Not configured yet: the pipeline's explorations
+    # were made with backtrack; bench/sweep_coverage.py --escape retrace measures the other.
+    escape: Literal["backtrack", "retrace"] = "backtrack"
 
 
 def _downhill_neighbour(field: np.ndarray, cell: tuple[int, int]) -> tuple[int, int] | None:
@@ -109,7 +119,8 @@ class FrontierExplorer:
         self._last_action: str | None = None
         self._progress_anchor: tuple[np.ndarray, int] | None = None
         self._steps = 0
-        self._escape: tuple[tuple[int, int], int] | None = None  # (map cell to back out to, steps left)
+        # (map cell to back out to | positions to retrace, steps left), by params.escape
+        self._escape: tuple[tuple[int, int] | list[np.ndarray], int] | None = None
         self._blocked: dict[tuple[int, int], set[int]] = {}  # map cell -> headings (yaw keys) that bumped there
         self._loop_from = 0  # trajectory index where the loop test's window may begin (the last abandon)
 
@@ -328,7 +339,19 @@ class FrontierExplorer:
         return bool(np.linalg.norm(recent - position, axis=1).max() < LOOP_RADIUS)
 
     def _start_escape(self) -> bool:
-        """Set the escape target: the point ``ESCAPE_BACK`` metres back along the agent's path."""
+        """Set the escape (``params.escape``); False when there is nowhere to back out to."""
+        return self._start_retrace() if self.params.escape == "retrace" else self._start_backtrack()
+
+    def _escape_step(self, yaw: float, window, offset: tuple[int, int], agent_cell: tuple[int, int],
+                     local_agent: tuple[int, int]) -> str | None:
+        """The next escape action; None once the escape is over (it is then cleared)."""
+        if self.params.escape == "retrace":
+            return self._retrace_step(yaw, agent_cell)
+        return self._backtrack_step(yaw, window, offset, agent_cell, local_agent)
+
+    def _start_backtrack(self) -> bool:
+        """``escape: backtrack``: the escape target is the point ``ESCAPE_BACK`` metres of travelled
+        path back along the agent's path (at least 0.2 m from it), reached by planning on the map."""
         if len(self.trajectory) < 2:
             return False
         here = self.trajectory[-1]
@@ -341,8 +364,8 @@ class FrontierExplorer:
                 return True
         return False
 
-    def _escape_step(self, yaw: float, window, offset: tuple[int, int], agent_cell: tuple[int, int],
-                     local_agent: tuple[int, int]) -> str | None:
+    def _backtrack_step(self, yaw: float, window, offset: tuple[int, int], agent_cell: tuple[int, int],
+                        local_agent: tuple[int, int]) -> str | None:
         """The next action backing out towards the escape target; None once there, out of steps or blocked."""
         target, left = self._escape
         local_target = (target[0] - offset[0], target[1] - offset[1])
@@ -364,6 +387,52 @@ class FrontierExplorer:
         self._escape = (target, left - 1)
         self._progress_anchor = None  # the escape is progress of its own
         return self._towards(yaw, agent_cell, local_agent, waypoint)
+
+    def _start_retrace(self) -> bool:
+        """``escape: retrace``: the escape route is the agent's own path retraced, latest position first, back to the
+        latest position at least ``ESCAPE_BACK`` metres (straight-line) from where it stands (else
+        the farthest one), loops cut out. A spot the agent got into it can leave the way it came,
+        which a plan on its map may not find (the cells it squeezed through are narrower than its
+        dilated obstacles, and a path that went back and forth has travelled far without getting away)."""
+        if len(self.trajectory) < 2:
+            return False
+        here = self.trajectory[-1]
+        path = np.asarray(self.trajectory[:-1])  # [T, 3]
+        away = np.linalg.norm(path - here, axis=1)  # [T]
+        far_enough = np.nonzero(away >= ESCAPE_BACK)[0]
+        first = int(far_enough[-1]) if len(far_enough) else int(np.argmax(away))
+        if away[first] <= ROUTE_SAME:
+            return False
+        route: list[np.ndarray] = []
+        for point in path[first:][::-1]:
+            if np.linalg.norm(point - here) < ROUTE_SAME:
+                route.clear()  # back where it stands: what came before is a loop
+                continue
+            same = [k for k, q in enumerate(route) if np.linalg.norm(point - q) < ROUTE_SAME]
+            if same:
+                del route[same[0] + 1:]  # a loop back to an earlier route point: cut it out
+                continue
+            route.append(point)
+        if not route:
+            return False
+        self._escape = (route, ESCAPE_STEPS)
+        return True
+
+    def _retrace_step(self, yaw: float, agent_cell: tuple[int, int]) -> str | None:
+        """The next action along the escape route (towards its next point; a heading that bumped
+        without moving at this cell is replaced by the nearest other one); None once it is done or
+        out of steps."""
+        route, left = self._escape
+        here = self.trajectory[-1]
+        while route and np.linalg.norm(route[0] - here) < ROUTE_REACHED:
+            route.pop(0)
+        if left <= 0 or not route:
+            self._escape = None
+            return None
+        row, col = self.maps.frame.world_to_cell(route[0][0], route[0][2])
+        self._escape = (route, left - 1)
+        self._progress_anchor = None  # the escape is progress of its own
+        return self._towards(yaw, agent_cell, agent_cell, (int(row), int(col)))  # a bumped heading is not retried
 
     def _towards(self, yaw: float, agent_cell: tuple[int, int], local_agent: tuple[int, int], waypoint: tuple[int, int]) -> str:
         """:func:`action_towards`, except that a heading which bumped without moving at this cell
