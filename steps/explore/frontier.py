@@ -50,7 +50,7 @@ from ..planning.fmm import action_towards, dilate, distance_field, heading_error
 from ..sim.interface import Action, Observation
 from .occupancy import ExplorationMaps, OccupancyParams
 
-ESCAPE_BACK = 0.75  # metres (straight-line) back along its own path the agent backs out to when stuck
+ESCAPE_BACK = 0.75  # metres a stuck agent backs out: of travelled path (backtrack), in a straight line (retrace)
 ESCAPE_STEPS = 24  # actions an escape may take
 ROUTE_SAME = 0.05  # metres: path positions this close are one point of the escape route
 ROUTE_REACHED = 0.1  # metres: an escape route point this near is reached
@@ -389,9 +389,9 @@ class FrontierExplorer:
         return self._towards(yaw, agent_cell, local_agent, waypoint)
 
     def _start_retrace(self) -> bool:
-        """``escape: retrace``: the escape route is the agent's own path retraced, latest position first, back to the
-        latest position at least ``ESCAPE_BACK`` metres (straight-line) from where it stands (else
-        the farthest one), loops cut out. A spot the agent got into it can leave the way it came,
+        """``escape: retrace``: the escape route is the agent's own path retraced, latest position
+        first, back to the latest position at least ``ESCAPE_BACK`` metres (straight-line) from
+        where it stands (else the farthest one), loops cut out. A spot the agent got into it can leave the way it came,
         which a plan on its map may not find (the cells it squeezed through are narrower than its
         dilated obstacles, and a path that went back and forth has travelled far without getting away)."""
         if len(self.trajectory) < 2:
