@@ -211,8 +211,8 @@ def test_a_back_and_forth_loop_counts_as_stuck():
 def test_the_retrace_escape_follows_the_path_back_without_its_loops():
     """An agent that came in from the north and then went back and forth between two cells (the
     trap of sweep seed 4: 600 steps between two cells beside a table, every frontier blacklisted in
-    turn) retraces its way in (escape: retrace): the route leads back north to a point ESCAPE_BACK away, without the
-    back-and-forth, and the first action turns towards the way it came."""
+    turn) retraces its way in (escape: retrace): the route leads back north to a point ESCAPE_BACK
+    away, without the back-and-forth, and the first action turns towards the way it came."""
     explorer = FrontierExplorer.__new__(FrontierExplorer)
     explorer.maps = ExplorationMaps(OccupancyParams(0.05, 20.0, (0.35, 0.85), 4, 0.5, 5.0), np.zeros(3), 0.0)
     explorer.params = type("P", (), {"turn_angle": 30.0, "escape": "retrace"})()

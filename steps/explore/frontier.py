@@ -391,9 +391,10 @@ class FrontierExplorer:
     def _start_retrace(self) -> bool:
         """``escape: retrace``: the escape route is the agent's own path retraced, latest position
         first, back to the latest position at least ``ESCAPE_BACK`` metres (straight-line) from
-        where it stands (else the farthest one), loops cut out. A spot the agent got into it can leave the way it came,
-        which a plan on its map may not find (the cells it squeezed through are narrower than its
-        dilated obstacles, and a path that went back and forth has travelled far without getting away)."""
+        where it stands (else the farthest one), loops cut out. A spot the agent got into it can
+        leave the way it came, which a plan on its map may not find (the cells it squeezed through
+        are narrower than its dilated obstacles, and a path that went back and forth has travelled
+        far without getting away)."""
         if len(self.trajectory) < 2:
             return False
         here = self.trajectory[-1]
