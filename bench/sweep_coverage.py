@@ -19,7 +19,6 @@ from __future__ import annotations
 import argparse
 import copy
 import csv
-import dataclasses
 import math
 import sys
 import tempfile
@@ -63,7 +62,7 @@ def room_cells(grid, room) -> tuple[slice, slice]:
     return slice(max(r0, 0), r1 + 1), slice(max(c0, 0), c1 + 1)
 
 
-def sweep_one(config: dict, seed_index: int, out_dir: Path, escape: str = "backtrack") -> dict:
+def sweep_one(config: dict, seed_index: int, out_dir: Path) -> dict:
     name = f"sweep{seed_index:03d}"
     start = time.perf_counter()
     scene, grid, seed = build_scene(config, "sweep", name, seed_index)
@@ -77,7 +76,6 @@ def sweep_one(config: dict, seed_index: int, out_dir: Path, escape: str = "backt
                       [float(v) for v in quat_from_yaw(rng.uniform(-math.pi, math.pi))], 0.0, 0.0, "chair", "0", 0)
     sim_params = simulator_params(config)
     params, keep = explorer_params(config)
-    params = dataclasses.replace(params, escape=escape)
     sim = open_simulator(sim_params, episode, paths.directory)
     recorder = PoseRecorder()
     result = explore(sim, episode, params, keep, recorder, progress=False)
@@ -134,11 +132,13 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--navigable", type=float, nargs=2, default=(50.0, 200.0), help="accepted navigable area, m^2")
     parser.add_argument("--out", type=Path, help="where the scenes are written (default: a temporary folder)")
     parser.add_argument("--csv", type=Path)
-    parser.add_argument("--escape", choices=("backtrack", "retrace"), default="backtrack",
-                        help="how a stuck explorer backs out (steps/explore/frontier.py; the pipeline's: backtrack)")
+    parser.add_argument("--escape", choices=("backtrack", "retrace"),
+                        help="how a stuck explorer backs out (default: the config's explore.escape)")
     add_config_arguments(parser)
     args = parser.parse_args(argv)
     config = copy.deepcopy(resolve_config(args))
+    if args.escape is not None:
+        config["explore"]["escape"] = args.escape
     scene = config["world"]["scene"]
     scene["rooms"], scene["area_m2"], scene["navigable_m2"] = list(args.rooms), list(args.area), list(args.navigable)
     config["world"]["splits"]["sweep"] = {"scenes": max(parse_seeds(args.seeds)) + 1, "episodes_per_scene": 1}
@@ -146,7 +146,7 @@ def main(argv: list[str] | None = None) -> int:
     with tempfile.TemporaryDirectory(prefix="sweep_coverage_") as tmp:
         out_dir = args.out or Path(tmp)
         for index in parse_seeds(args.seeds):
-            row = sweep_one(config, index, out_dir, args.escape)
+            row = sweep_one(config, index, out_dir)
             rows.append(row)
             print(row, flush=True)
     table = markdown(rows)

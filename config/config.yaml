@@ -91,6 +91,7 @@ explore:                    # frontier exploration in the first episode of each 
   stuck_steps: 12
   blacklist_radius: 0.6     # m
   initial_spin: true
+  escape: retrace           # retrace | backtrack: how a stuck agent backs out (README, "Frontier exploration")
   keep:                     # which frames go to the observation store
     mode: pose_change       # every | every_k | pose_change
     every_k: 1              # with mode every_k
@@ -197,7 +198,7 @@ renders:                    # per-instance renders with novel view synthesis (do
   view_source: both         # training (the paper; the training_views variant) | object_centred | both: object-centred views localize goal cameras better
   width: 240                # px; 120x160 is useless for matching, 240x320 the knee (issue 19's probe)
   height: 320
-  hfov: 0                   # degrees; 0 = the observation store's (the training frames')
+  hfov: 70.0                # degrees; goal images have 60-120, the sensor 42 (0 = the observation store's: the sensor_renders variant)
   object_min_weight: 0.5    # a pixel is the instance's when its members' composited weight >= this
   gt_renders: false         # colour from the simulator at the same poses (oracle ablation)
   device: auto              # auto | cpu | cuda
@@ -332,7 +333,7 @@ navigation:                 # the GaussNav agent (docs/navigation.md)
 tables:                     # which variants fill which of the paper's tables (results/<split>/tables/)
   reference: default        # rows are compared (paired, same episodes) with this variant
   main: [default, gt_match, gt_goal]
-  ablations: [default, paper_match, no_fit, training_views, wide_renders, classifier, top1, uniform_prior, no_match, no_nvs, sift, gt_match, gt_goal, noisy_seg, verify]
+  ablations: [default, paper_match, no_fit, training_views, sensor_renders, classifier, top1, uniform_prior, no_match, no_nvs, sift, gt_match, gt_goal, noisy_seg, verify]
   error_analysis: [default, gt_match, gt_goal]
   nvs: [no_nvs, gt_nvs_1, nvs_h3, nvs_h5, default, nvs_v5, gt_nvs_h3, gt_nvs_h5, gt_nvs_v3, gt_nvs_v5]
   classifier: {with: classifier, without: default}
@@ -353,7 +354,7 @@ tables:                     # which variants fill which of the paper's tables (r
     no_fit: GaussNav, localized view without the goal-image fit test
     object_score: GaussNav, inliers on the object, top 6 re-scored
     training_views: GaussNav, training views only (no object-centred views)
-    wide_renders: GaussNav, renders at 70 deg hfov
+    sensor_renders: GaussNav, renders at the sensor's 42 deg hfov
     classifier: GaussNav, candidates of the three most probable categories
     uniform_prior: GaussNav, classifier (top 3) without the goal prior
     gt_nvs_1: GT original n_v=1
@@ -381,7 +382,7 @@ variants:                   # the paper's ablations: name -> overrides (README, 
   no_fit: {matching: {localize: {min_object_coverage: 0.0, min_frame_coverage: 0.0}}}   # the localized view without the goal-image fit test: best colour agreement, most visible candidate
   object_score: {matching: {score: object_inliers, rescore: {top_k: 6}}}   # Omega: RANSAC inliers on the instance itself, six renders re-scored
   training_views: {renders: {view_source: training}}      # renders from the training views only (the paper), no object-centred cameras
-  wide_renders: {renders: {hfov: 70.0}}                    # every render at 70 deg hfov instead of the sensor's 42 (goal images: 60-120 deg)
+  sensor_renders: {renders: {hfov: 0}}                     # every render at the sensor's 42 deg hfov instead of 70 (goal images: 60-120 deg)
   uniform_prior: {classifier: {predict: {prior: uniform}}, matching: {use_classifier: true}}   # the classifier variant without the training objects' prior
   noisy_seg: {mapping: {segmentation: {source: noisy}}}    # segmentation noise on
   gt_nvs_1: {renders: {gt_renders: true, nvs: {n_v: 1}}}   # the NVS table: simulator renders ("GT")

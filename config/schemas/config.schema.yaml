@@ -168,6 +168,13 @@ properties:
       stuck_steps: {type: integer, minimum: 1, default: 12}
       blacklist_radius: {type: number, minimum: 0, default: 0.6}
       initial_spin: {type: boolean, default: true}
+      escape:
+        enum: [backtrack, retrace]
+        default: retrace
+        description: >-
+          how an agent stuck in a pocket backs out: retrace steps back through the positions it passed
+          (loops cut out) to the newest one 0.75 m away; backtrack plans on its map to the point
+          0.75 m of travelled path back (bench/sweep_coverage.py --escape)
       keep:
         type: object
         additionalProperties: false
@@ -327,7 +334,7 @@ properties:
       view_source: {enum: [training, object_centred, both], default: both, description: "training: the instance's ranked training views (the paper; the training_views variant) | object_centred: cameras in observed free space aimed at the instance | both (the default: object views localize goal cameras better)"}
       width: {type: integer, minimum: 16, maximum: 4096, default: 240, description: "pixels, render width (portrait like the 480x640 sensor)"}
       height: {type: integer, minimum: 16, maximum: 4096, default: 320, description: pixels, render height}
-      hfov: {type: number, minimum: 0, maximum: 170, default: 0, description: "degrees, horizontal field of view; 0 = the observation store's"}
+      hfov: {type: number, minimum: 0, maximum: 170, default: 70.0, description: "degrees, horizontal field of view of every render (70: nearer the goal images' 60-120 than the sensor's 42; docs/renders.md); 0 = the observation store's (the sensor_renders variant)"}
       object_min_weight: {type: number, exclusiveMinimum: 0, maximum: 1, default: 0.5, description: "a pixel is the instance's when its members' composited weight is at least this"}
       gt_renders: {type: boolean, default: false, description: colour from the simulator's renderer at the same poses (oracle ablation of the paper's NVS table)}
       device: {enum: [auto, cpu, cuda], default: auto}

@@ -77,10 +77,8 @@ class ExplorerParams:
     stuck_steps: int  # steps without 0.1 m of progress before the goal is abandoned
     blacklist_radius: float  # metres around an abandoned goal
     initial_spin: bool  # look all around before the first frontier
+    escape: Literal["backtrack", "retrace"]  # how a stuck agent backs out (module docstring)
     blocked_ahead: tuple[float, float] = (0.20, 0.30)  # metres ahead marked after a collision (a constant, not configured)
-    # How a stuck agent backs out (module docstring). Not configured yet: the pipeline's explorations
-    # were made with backtrack; bench/sweep_coverage.py --escape retrace measures the other.
-    escape: Literal["backtrack", "retrace"] = "backtrack"
 
 
 def _downhill_neighbour(field: np.ndarray, cell: tuple[int, int]) -> tuple[int, int] | None:

@@ -101,7 +101,7 @@ def explorer_params(config: dict) -> tuple[ExplorerParams, KeepParams]:
     occupancy = {"cell": e["map_cell"], "size_m": e["map_size"], "obstacle_band": e["obstacle_band"],
                  "pixel_stride": e["pixel_stride"], "min_depth": s["sensor"]["min_depth"], "max_depth": s["sensor"]["max_depth"]}
     own = ("max_steps", "obstacle_margin", "min_frontier_cells", "goal_reached", "waypoint_cells", "stuck_steps",
-           "blacklist_radius", "initial_spin")
+           "blacklist_radius", "initial_spin", "escape")
     explorer = build(ExplorerParams, {"occupancy": occupancy, "agent_radius": config["agent"]["radius"],
                                       "turn_angle": s["turn_angle"], "hfov": s["sensor"]["hfov"],
                                       **{k: e[k] for k in own}}, "explore")
