@@ -85,6 +85,19 @@ def test_first_pass_matches_its_reference(ratio, mutual):
     assert first_pass_matches(normalized(d0), normalized(d1[:0]), ratio, mutual).shape == (0, 2)
 
 
+@pytest.mark.parametrize("ratio, mutual", [(0.95, True), (1.0, True), (1.0, False)])
+def test_first_pass_breaks_exact_ties_as_its_reference(ratio, mutual):
+    """Copies of descriptors on both sides (a repeated texture): equal similarities go to the lower
+    index both ways, as in the reference (the fast kernel's tie path and its column maxima)."""
+    rng = np.random.default_rng(7)
+    base = rng.normal(size=(20, 16)).astype(np.float32)
+    d1 = np.concatenate([base, base[:8], rng.normal(size=(6, 16)).astype(np.float32)])[rng.permutation(34)]
+    d0 = np.concatenate([base[:12] + 0.05 * rng.normal(size=(12, 16)), base[12:16], base[12:16]]).astype(np.float32)
+    fast = first_pass_matches(normalized(d0), normalized(d1), ratio, mutual)
+    np.testing.assert_array_equal(fast, first_pass_matches_reference(d0, d1, ratio, mutual))
+    assert len(fast) > 0
+
+
 def test_first_pass_is_stricter_with_mutual_and_a_lower_ratio():
     rng = np.random.default_rng(1)
     d0, d1 = (normalized(rng.normal(size=(200, 32)).astype(np.float32)) for _ in range(2))
