@@ -408,11 +408,15 @@ def test_tiny_map_instances_match_the_true_objects(tiny_instances):
     assert set(rows) == set(CLASSES[1:])
     assert int(overall["true_seen"]) >= 5
     # Every seen object but at most one found (the tiny map is fitted at 60 x 80: an object seen in one or two
-    # frames can stay too sparse for a cluster), nothing merged, nothing wrong.
+    # frames can stay too sparse for a cluster), at most one merge, nothing wrong. The scene's two plants
+    # (objects 32 and 35, 0.95 m wide) stand with interleaved foliage, their boxes overlapping by 0.25 x 0.22 m;
+    # whether the 60 x 80 fit separates them depends on the exploration's frames (the retrace escape's
+    # exploration, 261 steps, merges them; backtrack's, 257 steps, did not). Nothing else may merge.
     assert int(overall["found"]) >= int(overall["true_seen"]) - 1, overall
+    assert int(overall["merges"]) <= 1, overall
     for row in rows.values():
         assert int(row["found"]) >= int(row["true_seen"]) - 1, row
-        assert int(row["merges"]) == 0, row
+        assert int(row["merges"]) <= (1 if row["category"] == "plant" else 0), row
         assert int(row["correct"]) == int(row["instances"]), row
     assert int(overall["splits"]) <= 1, overall
     assert (out / "instances.png").stat().st_size > 10_000
