@@ -399,16 +399,22 @@ def test_tiny_map_renders_every_instance_with_its_nvs(tiny_renders, tiny_inputs)
 
 
 def test_tiny_map_base_render_resembles_its_training_frame(tiny_renders, tiny_inputs):
-    """theta = 0 is the training pose: the render agrees with the recorded frame (downsampled) far
-    better than with another instance's frame."""
+    """theta = 0 is the training pose: the render (the default's 70 deg) agrees with the recorded frame
+    (the sensor's 42 deg) in the centre crop that the sensor's field of view covers, far better than
+    with another instance's frame (our hfov, principal point and square-pixel conventions)."""
     from steps.explore.store import ObservationReader
 
     renders = read_renders(tiny_renders / "renders.h5")
     base = [i for i in range(len(renders)) if renders.direction[i] == "none"]
     with ObservationReader(tiny_inputs[2]) as reader:
+        assert renders.attrs["hfov_deg"] == 70.0 and reader.hfov == 42.0
+        share = math.tan(math.radians(reader.hfov) / 2) / math.tan(math.radians(renders.attrs["hfov_deg"]) / 2)
+        crop_w, crop_h = round(240 * share), round(320 * share)  # [px] the sensor's view inside the render
+        x0, y0 = (240 - crop_w) // 2, (320 - crop_h) // 2
+
         def error(i, frame):
-            small = cv2.resize(reader[int(frame)].rgb, (240, 320), interpolation=cv2.INTER_AREA)
-            return np.abs(renders.rgb[i].astype(float) - small).mean()
+            small = cv2.resize(reader[int(frame)].rgb, (crop_w, crop_h), interpolation=cv2.INTER_AREA)
+            return np.abs(renders.rgb[i, y0:y0 + crop_h, x0:x0 + crop_w].astype(float) - small).mean()
 
         own = [error(i, renders.source_frame[i]) for i in base]
         other = [error(i, renders.source_frame[base[(j + len(base) // 2) % len(base)]]) for j, i in enumerate(base)]
@@ -475,7 +481,7 @@ def test_tiny_map_gt_renders_come_from_the_simulator(tiny_inputs, tiny_world, tm
     scene_dir = tiny_world.scene_paths.directory
     episodes = tiny_world.episodes_root / tiny_world.split / "content" / f"{tiny_world.scene}.json.gz"
     assert run_cli(tiny_inputs, tmp_path / "gt.h5", "--scene-dir", str(scene_dir), "--episodes", str(episodes),
-                   overrides={"gt_renders": True, "nvs": {"n_v": 1}}) == 0
+                   overrides={"gt_renders": True, "hfov": 0, "nvs": {"n_v": 1}}) == 0  # the recorded frames' 42 deg
     renders = read_renders(tmp_path / "gt.h5")
     assert renders.attrs["rgb_source"] == "simulator" and len(renders) > 0
     with ObservationReader(tiny_inputs[2]) as reader:
