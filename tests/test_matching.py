@@ -88,7 +88,8 @@ def test_first_pass_matches_its_reference(ratio, mutual):
 @pytest.mark.parametrize("ratio, mutual", [(0.95, True), (1.0, True), (1.0, False)])
 def test_first_pass_breaks_exact_ties_as_its_reference(ratio, mutual):
     """Copies of descriptors on both sides (a repeated texture): equal similarities go to the lower
-    index both ways, as in the reference (the fast kernel's tie path and its column maxima)."""
+    index both ways, as in the reference (a row tied between two copies fails the ratio test; the
+    fast kernel's column maxima take the first of equal values)."""
     rng = np.random.default_rng(7)
     base = rng.normal(size=(20, 16)).astype(np.float32)
     d1 = np.concatenate([base, base[:8], rng.normal(size=(6, 16)).astype(np.float32)])[rng.permutation(34)]
