@@ -113,7 +113,7 @@ mapping:                    # Semantic Gaussian construction (docs/mapping.md); 
   window_size: 8            # keyframes an update samples from (the current one included)
   window_selection: overlap # overlap (SplaTAM's co-visibility) | recent
   current_frame_share: 0.3  # share of the update steps on the current keyframe
-  final_iterations: 600     # refinement steps over all keyframes at the end
+  final_iterations: 2000    # refinement steps over all keyframes at the end
   semantic_every: 2         # the semantic term enters every k-th step
   near: 0.01                # m, rasterizer near plane
   overlap_pixels: 400       # pixels sampled to score keyframe co-visibility

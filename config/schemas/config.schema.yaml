@@ -204,7 +204,7 @@ properties:
       window_size: {type: integer, minimum: 1, default: 8}
       window_selection: {enum: [overlap, recent], default: overlap}
       current_frame_share: {type: number, minimum: 0, maximum: 1, default: 0.3}
-      final_iterations: {type: integer, minimum: 0, default: 600}
+      final_iterations: {type: integer, minimum: 0, default: 2000}
       semantic_every: {type: integer, minimum: 1, default: 2}
       near: {type: number, minimum: 0, default: 0.01, description: metres}
       overlap_pixels: {type: integer, minimum: 1, default: 400}
