@@ -17,7 +17,6 @@ rule ground_goals:
         candidates="results/{split}/{scene}/{variant}/goal_candidates.csv",
     params:
         config_json=variant_json("ground_goals"),
-    priority: 20
     resources:
         mem_mb=attempt_mem_mb(2000),
         runtime=15,

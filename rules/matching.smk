@@ -62,7 +62,6 @@ rule match_goals:
         config_json=variant_json("match_goals"),
         optional=match_optional_args,
     threads: 2  # LightGlue per episode: the stage reports its latency (2 s per episode on 2 cores; 1 thread doubles it)
-    priority: 10  # finish a scene's chain before the next scene's features, so partial runs can be evaluated
     resources:
         mem_mb=attempt_mem_mb(3000),
         runtime=60,

@@ -37,7 +37,6 @@ rule navigate:
         config_json=variant_json("navigate"),
         episodes_root=EPISODES,
         scene_dir=explore_scene_dir,
-    priority: 30
     resources:
         mem_mb=attempt_mem_mb(3000),
         runtime=120,
