@@ -271,7 +271,12 @@ matching:                   # goal image vs per-instance renders: match tables a
     render_max_side: 0      # px, longer side of the renders before extraction (0 = as stored)
     goal_max_side: 256      # px, likewise for the goal images (stored 512 x 512; 256 matches better, bench_matching)
     descriptor_dtype: float16
-  first_pass: {ratio: 0.95, mutual: true}     # mutual nearest neighbours + ratio test ranks every render
+  first_pass:               # mutual nearest neighbours + ratio test ranks every render
+    ratio: 0.95
+    mutual: true
+    geometric_top: 0        # this many best-ranked renders re-ranked by their matches' MAGSAC F inliers (0 = off; the geometric_first_pass variant)
+    geometric_threshold: 3.0  # px of the feature images
+    geometric_iters: 500
   rescore: {top_k: 4, max_per_instance: 1}    # the full matcher re-scores these (top_k 0 = all, the paper)
   lightglue: {depth_confidence: 0.95, width_confidence: 0.99, filter_threshold: 0.1}
   sift_ratio: 0.8           # Lowe's ratio of the sift matcher
@@ -283,6 +288,7 @@ matching:                   # goal image vs per-instance renders: match tables a
     max_iters: 1000
     confidence: 0.999
     resolution: 96          # px, square map render from each hypothesis: colour check against the goal image, visibility
+    agreement_blocks: 1     # colour check: mean NCC over this x this tiles (1 = the whole image; the block_agreement variant: 4)
     centre_sigma: 0.3       # visibility weight: a Gaussian of 0.3 x resolution px about the centre
     min_visible: 1.0        # weighted pixels the best candidate needs (else i_max by Omega)
     prior_power: 0.0        # rank by visibility x p(category)^this (0: visibility alone)
@@ -353,6 +359,9 @@ tables:                     # which variants fill which of the paper's tables (r
     paper_match: GaussNav, i_max by matches (no goal-camera localization)
     no_fit: GaussNav, localized view without the goal-image fit test
     object_score: GaussNav, inliers on the object, top 6 re-scored
+    block_agreement: GaussNav, pose hypotheses by tiled colour NCC
+    geometric_first_pass: GaussNav, first pass re-ranked by F inliers
+    rescore_8: GaussNav, eight instances re-scored
     training_views: GaussNav, training views only (no object-centred views)
     sensor_renders: GaussNav, renders at the sensor's 42 deg hfov
     classifier: GaussNav, candidates of the three most probable categories
@@ -381,6 +390,9 @@ variants:                   # the paper's ablations: name -> overrides (README, 
   paper_match: {matching: {localize: {enabled: false}, rescore: {top_k: 2}}}   # the paper's i_max: the most matches (RANSAC inliers), no goal-camera localization
   no_fit: {matching: {localize: {min_object_coverage: 0.0, min_frame_coverage: 0.0}}}   # the localized view without the goal-image fit test: best colour agreement, most visible candidate
   object_score: {matching: {score: object_inliers, rescore: {top_k: 6}}}   # Omega: RANSAC inliers on the instance itself, six renders re-scored
+  block_agreement: {matching: {localize: {agreement_blocks: 4}}}   # pose hypotheses by the mean colour NCC of 4 x 4 tiles, not of the whole view
+  geometric_first_pass: {matching: {first_pass: {geometric_top: 60}}}   # the 60 renders with the most first-pass matches re-ranked by those matches' F inliers
+  rescore_8: {matching: {rescore: {top_k: 8}}}             # eight instances re-scored by LightGlue instead of four
   training_views: {renders: {view_source: training}}      # renders from the training views only (the paper), no object-centred cameras
   sensor_renders: {renders: {hfov: 0}}                     # every render at the sensor's 42 deg hfov instead of 70 (goal images: 60-120 deg)
   uniform_prior: {classifier: {predict: {prior: uniform}}, matching: {use_classifier: true}}   # the classifier variant without the training objects' prior

@@ -27,7 +27,7 @@ from steps.matching.selection import rank_by_visibility
 from steps.renders.render import MapTensors, render_poses
 
 PARAMS = LocalizeParams(enabled=True, min_inliers=12, reprojection_px=2.0, max_iters=1000, confidence=0.999,
-                        resolution=64, centre_sigma=0.3, min_visible=1.0, prior_power=0.0,
+                        resolution=64, agreement_blocks=1, centre_sigma=0.3, min_visible=1.0, prior_power=0.0,
                         min_object_coverage=0.0, min_frame_coverage=0.0)  # no fit test; FIT below has one
 CHAIRS = (np.array([-1.0, 0.45, -2.5]), np.array([1.0, 0.45, -2.5]))
 HFOV = 70.0
@@ -166,6 +166,24 @@ def test_centre_weights_and_agreement():
     assert colour_agreement(a, a) == pytest.approx(1.0)
     assert colour_agreement(a, 1 - a) == pytest.approx(-1.0)
     assert colour_agreement(np.zeros_like(a), a) == 0.0
+
+
+def test_block_agreement_is_the_mean_ncc_of_the_tiles():
+    rng = np.random.default_rng(1)
+    a, b = rng.uniform(0, 1, (2, 12, 12, 3)).astype(np.float32)
+    tiles = [colour_agreement(a[i:i + 4, j:j + 4], b[i:i + 4, j:j + 4]) for i in (0, 4, 8) for j in (0, 4, 8)]
+    assert colour_agreement(a, b, 3) == pytest.approx(np.mean(tiles))
+    assert colour_agreement(a, a, 3) == pytest.approx(1.0)
+    # one large bright patch dominates the whole-image NCC, not the tiles': a render that shares only
+    # the patch agrees well as a whole, while one that shares the structure everywhere else wins by tiles
+    goal = rng.uniform(0.3, 0.5, (12, 12, 3)).astype(np.float32)
+    goal[:6, :6] = 1.0
+    patch_only = np.full_like(goal, 0.4)
+    patch_only[:6, :6] = 1.0
+    structure = goal.copy()
+    structure[:6, :6] = 0.4
+    assert colour_agreement(patch_only, goal) > colour_agreement(structure, goal)
+    assert colour_agreement(structure, goal, 2) > colour_agreement(patch_only, goal, 2)
 
 
 def test_rank_by_visibility_keeps_the_visible_most_first():

@@ -25,7 +25,13 @@ from steps.matching.first_pass import (
     normalized,
 )
 from steps.matching.inputs import GoalPrediction, read_oracle_table
-from steps.matching.pairs import LightGlueScorer, fundamental_inlier_mask, fundamental_inliers, points_on_mask
+from steps.matching.pairs import (
+    LightGlueScorer,
+    first_pass_inliers,
+    fundamental_inlier_mask,
+    fundamental_inliers,
+    points_on_mask,
+)
 from steps.matching.params import GeometryParams, matching_params
 from steps.matching.selection import (
     RenderRow,
@@ -132,6 +138,14 @@ def test_rescore_choice_ranks_by_first_pass_with_a_per_instance_cap():
     assert rescore_choice(rows, 0, 1) == [1, 4, 3]
 
 
+def test_rescore_choice_puts_first_pass_inliers_before_counts():
+    """first_pass.geometric_top: rows with first-pass inliers go first, by those, then the rest by count."""
+    rows = [RenderRow(0, 1, 10), RenderRow(1, 1, 30, first_pass_inliers=4), RenderRow(2, 2, 20, first_pass_inliers=9),
+            RenderRow(3, 3, 25, first_pass_inliers=9), RenderRow(4, 2, 28)]
+    assert rescore_choice(rows, 0, 0) == [3, 2, 1, 4, 0]  # 9 inliers (25 before 20 matches), 4, then counts
+    assert rescore_choice(rows, 2, 1) == [3, 2]
+
+
 def test_candidates_follow_the_prediction_and_its_fallback():
     categories = {0: "chair", 1: "sofa", 2: "chair", 3: "tv_monitor"}
     assert candidate_instances(None, categories, "none") == ("", [0, 1, 2, 3], False)
@@ -173,6 +187,24 @@ def test_fundamental_inliers_find_the_consistent_matches():
     assert 58 <= inliers <= 64
     assert fundamental_inliers(all0, all1, params) == inliers  # seeded
     assert fundamental_inliers(all0[:7], all1[:7], params) == 0
+
+
+def test_first_pass_inliers_find_the_consistent_matches_and_are_seeded():
+    rng = np.random.default_rng(1)
+    points = rng.uniform([-2, -1, 3], [2, 1, 6], size=(40, 3))  # [40, 3], camera 0 frame (OpenCV), metres
+    k = np.array([[200.0, 0, 160], [0, 200.0, 120], [0, 0, 1]])
+    angle = np.radians(-12)
+    rotation = np.array([[np.cos(angle), 0, np.sin(angle)], [0, 1, 0], [-np.sin(angle), 0, np.cos(angle)]])
+    p1 = points @ rotation.T + np.array([-0.4, 0.05, 0.2])
+    image0 = (points @ k.T)[:, :2] / points[:, 2:]
+    image1 = (p1 @ k.T)[:, :2] / p1[:, 2:]
+    outliers0, outliers1 = rng.uniform(0, 320, size=(2, 60, 2))  # mostly chance pairs, as a first pass gives
+    all0, all1 = np.concatenate([image0, outliers0]), np.concatenate([image1, outliers1])
+    inliers = first_pass_inliers(all0, all1, 1.0, 500, seed=3)
+    assert 38 <= inliers <= 46
+    assert first_pass_inliers(all0, all1, 1.0, 500, seed=3) == inliers
+    assert first_pass_inliers(outliers0, outliers1, 1.0, 500) < 20  # no common geometry: few survive
+    assert first_pass_inliers(all0[:7], all1[:7], 1.0, 500) == 0
 
 
 def test_object_inliers_count_the_consistent_matches_on_the_instance():

@@ -481,6 +481,9 @@ properties:
         properties:
           ratio: {type: number, exclusiveMinimum: 0, maximum: 1, default: 0.95, description: "nearest / second-nearest distance below this (1 = no ratio test)"}
           mutual: {type: boolean, default: true, description: mutual nearest neighbours only}
+          geometric_top: {type: integer, minimum: 0, default: 0, description: "the renders with the most first-pass matches, this many, are re-ranked by the RANSAC fundamental-matrix inliers of those matches (OpenCV MAGSAC) before re-scoring; 0 = by the count alone"}
+          geometric_threshold: {type: number, exclusiveMinimum: 0, default: 3.0, description: "px of the feature images, MAGSAC's inlier threshold for geometric_top"}
+          geometric_iters: {type: integer, minimum: 1, default: 500, description: "MAGSAC iterations at most for geometric_top"}
       rescore:
         type: object
         additionalProperties: false
@@ -520,6 +523,7 @@ properties:
           max_iters: {type: integer, minimum: 1, default: 1000}
           confidence: {type: number, exclusiveMinimum: 0, exclusiveMaximum: 1, default: 0.999}
           resolution: {type: integer, minimum: 16, default: 96, description: "px, side of the square map render from each pose hypothesis"}
+          agreement_blocks: {type: integer, minimum: 1, default: 1, description: "the colour agreement of a hypothesis' render with the goal image is the mean NCC over this x this tiles of it (1 = one NCC over the whole image)"}
           centre_sigma: {type: number, exclusiveMinimum: 0, default: 0.3, description: "centre weight of the visibility: a Gaussian of this x resolution px"}
           min_visible: {type: number, minimum: 0, default: 1.0, description: "weighted pixels the best candidate needs; below, i_max by Omega decides"}
           prior_power: {type: number, minimum: 0, default: 0.0, description: "candidates rank by visibility x p(category)^this (the classifier's probability; 0 = visibility alone)"}

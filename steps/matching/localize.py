@@ -12,7 +12,8 @@ render are 2D (goal image) - 3D (world) correspondences:
    same repetitive wall texture give large, self-consistent but wrong inlier sets, so the
    hypotheses are not ranked by inliers:
 3. Render the Semantic Gaussian map from every hypothesis and keep the one whose colour agrees best
-   with the goal image (normalised cross-correlation at ``resolution`` px; :func:`colour_agreement`).
+   with the goal image (normalised cross-correlation at ``resolution`` px, averaged over
+   ``agreement_blocks`` x ``agreement_blocks`` tiles; :func:`colour_agreement`).
 4. In that render, composite the candidates' member weights (one feature channel per candidate,
    occlusion by every other Gaussian included, as ``steps.renders.render`` does for one instance)
    and weight the pixels by a centred Gaussian (goal images aim at their object, with jitter):
@@ -126,8 +127,19 @@ def centre_weights(size: int, sigma: float) -> np.ndarray:
     return np.exp(-r2 / (2.0 * (sigma * size) ** 2)).astype(np.float32)
 
 
-def colour_agreement(render: np.ndarray, goal: np.ndarray) -> float:
-    """Normalised cross-correlation of two float colour images [H, W, 3] (all channels pooled)."""
+def colour_agreement(render: np.ndarray, goal: np.ndarray, blocks: int = 1) -> float:
+    """Normalised cross-correlation of two float colour images [H, W, 3] (all channels pooled), the
+    mean over a ``blocks`` x ``blocks`` grid of tiles (1: the whole image). Local normalisation
+    weighs every part of the view alike: one bright window or a dark unmapped corner decides a
+    whole-image NCC, while each tile compares its own structure. A tile with no contrast in
+    either image contributes 0."""
+    scores = [_ncc(a, b)
+              for rows_a, rows_b in zip(np.array_split(render, blocks, axis=0), np.array_split(goal, blocks, axis=0))
+              for a, b in zip(np.array_split(rows_a, blocks, axis=1), np.array_split(rows_b, blocks, axis=1))]
+    return float(np.mean(scores))
+
+
+def _ncc(render: np.ndarray, goal: np.ndarray) -> float:
     a = render - render.mean()
     b = goal - goal.mean()
     denominator = float(np.sqrt((a * a).sum() * (b * b).sum()))
@@ -236,7 +248,7 @@ class GoalLocalizer:
         best_fitting: Localization | None = None  # by agreement among those with a fitting candidate
         for h in hypotheses:
             colour, visible, pixels = self.render(h.w2c, goal_intrinsics, goal_width, candidates)
-            agreement = colour_agreement(colour, goal_small)
+            agreement = colour_agreement(colour, goal_small, self.params.agreement_blocks)
             coverage, fitting = self.fitting(h.w2c, goal_intrinsics, goal_width, candidates, pixels) \
                 if self.params.checks_fit else ({}, ())
             found = Localization(h, agreement, len(hypotheses), dict(zip(candidates, visible.tolist())), coverage,

@@ -26,9 +26,10 @@ from torch import Tensor
 from ..device import resolve_device
 from ..geometry import intrinsics
 from .feature_store import FeatureStore
+from .features import Features
 from .first_pass import first_pass_matches, normalized
 from .localize import GoalLocalizer, Localization
-from .pairs import LightGlueScorer, SiftScorer, fundamental_inlier_mask, points_on_mask
+from .pairs import LightGlueScorer, SiftScorer, first_pass_inliers, fundamental_inlier_mask, points_on_mask
 from .params import MatchingParams
 from .selection import (
     NO_INSTANCE,
@@ -136,6 +137,18 @@ class FeatureMatcher:
         for r in range(len(self.renders)):
             self.unit_descriptors(r)
 
+    def rank_geometrically(self, goal: Features, rows: list[RenderRow], first: list[np.ndarray]) -> None:
+        """Set ``first_pass_inliers`` of the ``geometric_top`` rows with the most first-pass matches:
+        the RANSAC F inliers of those matches. Most first-pass matches of a render from another
+        room are chance pairs of similar texture, scattered with no common epipolar geometry; a
+        render that sees the goal image's scene keeps a consistent set."""
+        fp = self.params.first_pass
+        for k in sorted(range(len(rows)), key=lambda k: (-rows[k].first_pass, rows[k].render))[:fp.geometric_top]:
+            pairs = first[k]
+            render = self.renders.features(rows[k].render)
+            rows[k].first_pass_inliers = first_pass_inliers(goal.keypoints[pairs[:, 0]], render.keypoints[pairs[:, 1]],
+                                                            fp.geometric_threshold, fp.geometric_iters, self.seed)
+
     def match(self, episode: Episode) -> EpisodeMatch:
         p = self.params
         goal = self.goals.features(episode.goal_index)
@@ -148,9 +161,11 @@ class FeatureMatcher:
         if not renders:
             return EpisodeMatch(Selection(NO_INSTANCE, -1, -1), [], NO_CANDIDATE_RENDERS, len(goal))
         goal_unit = normalized(goal.descriptors)  # [Ng, D]
-        rows = [RenderRow(r, i, int(first_pass_matches(goal_unit, self.unit_descriptors(r), p.first_pass.ratio,
-                                                       p.first_pass.mutual).shape[0]))
-                for r, i in renders]
+        first = [first_pass_matches(goal_unit, self.unit_descriptors(r), p.first_pass.ratio, p.first_pass.mutual)
+                 for r, _ in renders]  # [M, 2] index pairs per render
+        rows = [RenderRow(r, i, int(pairs.shape[0])) for (r, i), pairs in zip(renders, first)]
+        if p.first_pass.geometric_top:
+            self.rank_geometrically(goal, rows, first)
         correspondences = []  # (render, world points [M, 3], goal pixels [M, 2]) of the re-scored pairs
         for k in rescore_choice(rows, p.rescore.top_k, p.rescore.max_per_instance):
             row = rows[k]

@@ -76,6 +76,18 @@ def fundamental_inlier_mask(points0: np.ndarray, points1: np.ndarray, params: Ge
     return np.zeros(m, bool) if mask is None else mask.reshape(-1).astype(bool)
 
 
+def first_pass_inliers(points0: np.ndarray, points1: np.ndarray, threshold: float, iters: int, seed: int = 0) -> int:
+    """RANSAC fundamental-matrix inliers among first-pass matches (float [M, 2] pixels each), by
+    OpenCV's MAGSAC (about 1 ms per pair, 20-40x faster than FM_RANSAC on matches that are mostly
+    outliers: cheap enough for dozens of renders per episode); 0 with fewer than 8 matches. Seeded."""
+    if points0.shape[0] < MIN_FUNDAMENTAL_MATCHES:
+        return 0
+    cv2.setRNGSeed(seed)
+    _, mask = cv2.findFundamentalMat(np.ascontiguousarray(points0, np.float64), np.ascontiguousarray(points1, np.float64),
+                                     cv2.USAC_MAGSAC, threshold, 0.999, iters)
+    return 0 if mask is None else int(mask.sum())
+
+
 def fundamental_inliers(points0: np.ndarray, points1: np.ndarray, params: GeometryParams, seed: int = 0) -> int:
     """The number of :func:`fundamental_inlier_mask` inliers; 0 with fewer than 8 matches."""
     return int(fundamental_inlier_mask(points0, points1, params, seed).sum())

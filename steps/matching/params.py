@@ -50,6 +50,9 @@ class FirstPassParams:
 
     ratio: float  # a match needs nearest / second-nearest descriptor distance below this (1 = no ratio test)
     mutual: bool  # keep only mutual nearest neighbours
+    geometric_top: int  # this many renders with the most matches are re-ranked by the matches' RANSAC F inliers (0: off)
+    geometric_threshold: float  # px of the feature images, the inlier threshold of that check
+    geometric_iters: int  # MAGSAC iterations at most
 
 
 @dataclass(frozen=True)
@@ -87,6 +90,7 @@ class LocalizeParams:
     max_iters: int  # RANSAC iterations at most
     confidence: float  # RANSAC confidence
     resolution: int  # px, side of the square map render from a hypothesis (colour check, visibility)
+    agreement_blocks: int  # the colour check is the mean NCC over this x this tiles (1: the whole image)
     centre_sigma: float  # the visibility's centre weight: a Gaussian of this x resolution px
     min_visible: float  # weighted pixels the best candidate needs; below, i_max by Omega decides
     prior_power: float  # visibility x p(category)^this ranks the candidates (0: visibility alone)

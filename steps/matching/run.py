@@ -55,7 +55,7 @@ from .selection import candidate_instances
 log = logging.getLogger("steps.matching")
 
 MATCH_COLUMNS = ("scene", "episode_id", "goal_index", "instance", "render", "first_pass", "matches", "inliers",
-                 "rescored", "object_inliers")
+                 "rescored", "object_inliers", "first_pass_inliers")
 SELECTION_COLUMNS = ("scene", "episode_id", "goal_index", "goal_image_id", "predicted_category", "category",
                      "candidates", "candidate_instances", "candidate_renders", "rescored", "goal_keypoints",
                      "selected_instance", "best_matches", "second_matches", "seconds", "status", "ranking",
@@ -223,7 +223,8 @@ def match_episodes(matcher: Matcher, episodes: list[tuple[Episode, str]], goals:
 
 def match_table(scene: str, results: list[EpisodeResult]) -> pd.DataFrame:
     rows = [(scene, r.episode.episode_id, r.episode.goal_index, row.instance, row.render, row.first_pass, row.matches,
-             row.inliers, int(row.rescored), row.object_inliers) for r in results for row in r.match.rows]
+             row.inliers, int(row.rescored), row.object_inliers, row.first_pass_inliers)
+            for r in results for row in r.match.rows]
     return pd.DataFrame(rows, columns=list(MATCH_COLUMNS))
 
 

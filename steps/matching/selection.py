@@ -26,6 +26,7 @@ class RenderRow:
     inliers: int = -1  # RANSAC fundamental-matrix inliers of those; -1 = not computed
     rescored: bool = False
     object_inliers: int = -1  # those inliers whose render keypoint lies on the instance (its object mask); -1 = not computed
+    first_pass_inliers: int = -1  # their RANSAC F inliers (first_pass.geometric_top); -1 = not computed
 
     def omega(self, score: str) -> int:
         if score == "object_inliers":
@@ -74,9 +75,10 @@ def candidate_instances(prediction: GoalPrediction | None, instance_categories: 
 
 
 def rescore_choice(rows: list[RenderRow], top_k: int, max_per_instance: int) -> list[int]:
-    """Positions in ``rows`` to re-score: best first-pass first (ties: lower render index), at most
+    """Positions in ``rows`` to re-score: best first-pass first (rows with first-pass inliers by
+    those, before every row without; then by first-pass matches; ties: lower render index), at most
     ``max_per_instance`` per instance (0 = no limit), ``top_k`` in all (0 = every row)."""
-    order = sorted(range(len(rows)), key=lambda k: (-rows[k].first_pass, rows[k].render))
+    order = sorted(range(len(rows)), key=lambda k: (-rows[k].first_pass_inliers, -rows[k].first_pass, rows[k].render))
     chosen: list[int] = []
     per_instance: dict[int, int] = {}
     for k in order:
