@@ -205,6 +205,12 @@ def test_first_pass_inliers_find_the_consistent_matches_and_are_seeded():
     assert first_pass_inliers(all0, all1, 1.0, 500, seed=3) == inliers
     assert first_pass_inliers(outliers0, outliers1, 1.0, 500) < 20  # no common geometry: few survive
     assert first_pass_inliers(all0[:7], all1[:7], 1.0, 500) == 0
+    # 11 first-pass matches of a val render on which OpenCV's MAGSAC asserts (an empty model): no set
+    goal = np.array([[161, 22], [140, 28], [168, 31], [198, 33], [190, 35], [183, 36], [168, 42], [156, 44],
+                     [120, 51], [44, 59], [160, 59]], np.float64)
+    render = np.array([[30, 135], [19, 138], [35, 141], [52, 144], [48, 145], [43, 145], [36, 148], [28, 148],
+                       [12, 283], [218, 18], [34, 161]], np.float64)
+    assert first_pass_inliers(goal, render, 3.0, 500) == 0
 
 
 def test_object_inliers_count_the_consistent_matches_on_the_instance():

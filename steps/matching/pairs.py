@@ -83,8 +83,13 @@ def first_pass_inliers(points0: np.ndarray, points1: np.ndarray, threshold: floa
     if points0.shape[0] < MIN_FUNDAMENTAL_MATCHES:
         return 0
     cv2.setRNGSeed(seed)
-    _, mask = cv2.findFundamentalMat(np.ascontiguousarray(points0, np.float64), np.ascontiguousarray(points1, np.float64),
-                                     cv2.USAC_MAGSAC, threshold, 0.999, iters)
+    try:
+        _, mask = cv2.findFundamentalMat(np.ascontiguousarray(points0, np.float64),
+                                         np.ascontiguousarray(points1, np.float64), cv2.USAC_MAGSAC, threshold, 0.999, iters)
+    except cv2.error:
+        # OpenCV's USAC asserts on some degenerate samples (an empty model after its final
+        # refit); no model means no consistent set
+        return 0
     return 0 if mask is None else int(mask.sum())
 
 
