@@ -362,6 +362,7 @@ tables:                     # which variants fill which of the paper's tables (r
     block_agreement: GaussNav, pose hypotheses by tiled colour NCC
     geometric_first_pass: GaussNav, first pass re-ranked by F inliers
     rescore_8: GaussNav, eight instances re-scored
+    block_rescore_8: GaussNav, eight re-scored, hypotheses by tiled colour NCC
     training_views: GaussNav, training views only (no object-centred views)
     sensor_renders: GaussNav, renders at the sensor's 42 deg hfov
     classifier: GaussNav, candidates of the three most probable categories
@@ -393,6 +394,7 @@ variants:                   # the paper's ablations: name -> overrides (README, 
   block_agreement: {matching: {localize: {agreement_blocks: 4}}}   # pose hypotheses by the mean colour NCC of 4 x 4 tiles, not of the whole view
   geometric_first_pass: {matching: {first_pass: {geometric_top: 60}}}   # the 60 renders with the most first-pass matches re-ranked by those matches' F inliers
   rescore_8: {matching: {rescore: {top_k: 8}}}             # eight instances re-scored by LightGlue instead of four
+  block_rescore_8: {matching: {localize: {agreement_blocks: 4}, rescore: {top_k: 8}}}   # both: eight re-scored, hypotheses by tiled NCC
   training_views: {renders: {view_source: training}}      # renders from the training views only (the paper), no object-centred cameras
   sensor_renders: {renders: {hfov: 0}}                     # every render at the sensor's 42 deg hfov instead of 70 (goal images: 60-120 deg)
   uniform_prior: {classifier: {predict: {prior: uniform}}, matching: {use_classifier: true}}   # the classifier variant without the training objects' prior
