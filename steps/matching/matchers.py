@@ -35,6 +35,7 @@ from .selection import (
     NO_INSTANCE,
     RenderRow,
     Selection,
+    first_pass_order,
     rank_instances,
     rank_by_visibility,
     rescore_choice,
@@ -143,7 +144,7 @@ class FeatureMatcher:
         room are chance pairs of similar texture, scattered with no common epipolar geometry; a
         render that sees the goal image's scene keeps a consistent set."""
         fp = self.params.first_pass
-        for k in sorted(range(len(rows)), key=lambda k: (-rows[k].first_pass, rows[k].render))[:fp.geometric_top]:
+        for k in first_pass_order(rows)[:fp.geometric_top]:  # by count: no row has inliers yet
             pairs = first[k]
             render = self.renders.features(rows[k].render)
             rows[k].first_pass_inliers = first_pass_inliers(goal.keypoints[pairs[:, 0]], render.keypoints[pairs[:, 1]],

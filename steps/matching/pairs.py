@@ -64,33 +64,35 @@ class SiftScorer:
         return np.array(pairs, np.int64).reshape(-1, 2)
 
 
-def fundamental_inlier_mask(points0: np.ndarray, points1: np.ndarray, params: GeometryParams, seed: int = 0) -> np.ndarray:
-    """bool [M]: the RANSAC fundamental-matrix inliers among matched points ``points0`` / ``points1``
-    (float [M, 2], pixels); none with fewer than 8 matches or when RANSAC finds no model. Seeded."""
+def _fundamental_mask(points0: np.ndarray, points1: np.ndarray, method: int, threshold: float, confidence: float,
+                      iters: int, seed: int) -> np.ndarray:
+    """bool [M]: OpenCV ``findFundamentalMat`` inliers (``method``: FM_RANSAC, USAC_MAGSAC, ...) among
+    matched points (float [M, 2] pixels each); none with fewer than 8 matches or without a model. Seeded."""
     m = points0.shape[0]
     if m < MIN_FUNDAMENTAL_MATCHES:
         return np.zeros(m, bool)
     cv2.setRNGSeed(seed)
     _, mask = cv2.findFundamentalMat(np.ascontiguousarray(points0, np.float64), np.ascontiguousarray(points1, np.float64),
-                                     cv2.FM_RANSAC, params.threshold, params.confidence, params.max_iters)
+                                     method, threshold, confidence, iters)
     return np.zeros(m, bool) if mask is None else mask.reshape(-1).astype(bool)
+
+
+def fundamental_inlier_mask(points0: np.ndarray, points1: np.ndarray, params: GeometryParams, seed: int = 0) -> np.ndarray:
+    """bool [M]: the RANSAC fundamental-matrix inliers among matched points ``points0`` / ``points1``
+    (float [M, 2], pixels); none with fewer than 8 matches or when RANSAC finds no model. Seeded."""
+    return _fundamental_mask(points0, points1, cv2.FM_RANSAC, params.threshold, params.confidence, params.max_iters, seed)
 
 
 def first_pass_inliers(points0: np.ndarray, points1: np.ndarray, threshold: float, iters: int, seed: int = 0) -> int:
     """RANSAC fundamental-matrix inliers among first-pass matches (float [M, 2] pixels each), by
     OpenCV's MAGSAC (about 1 ms per pair, 20-40x faster than FM_RANSAC on matches that are mostly
     outliers: cheap enough for dozens of renders per episode); 0 with fewer than 8 matches. Seeded."""
-    if points0.shape[0] < MIN_FUNDAMENTAL_MATCHES:
-        return 0
-    cv2.setRNGSeed(seed)
     try:
-        _, mask = cv2.findFundamentalMat(np.ascontiguousarray(points0, np.float64),
-                                         np.ascontiguousarray(points1, np.float64), cv2.USAC_MAGSAC, threshold, 0.999, iters)
+        return int(_fundamental_mask(points0, points1, cv2.USAC_MAGSAC, threshold, 0.999, iters, seed).sum())
     except cv2.error:
         # OpenCV's USAC asserts on some degenerate samples (an empty model after its final
         # refit); no model means no consistent set
         return 0
-    return 0 if mask is None else int(mask.sum())
 
 
 def fundamental_inliers(points0: np.ndarray, points1: np.ndarray, params: GeometryParams, seed: int = 0) -> int:

@@ -74,11 +74,16 @@ def candidate_instances(prediction: GoalPrediction | None, instance_categories: 
     return category, [i for i in every if instance_categories[i] == category], True
 
 
+def first_pass_order(rows: list[RenderRow]) -> list[int]:
+    """Positions in ``rows``, best first pass first: rows with first-pass inliers by those, before
+    every row without; then by first-pass matches; ties: lower render index."""
+    return sorted(range(len(rows)), key=lambda k: (-rows[k].first_pass_inliers, -rows[k].first_pass, rows[k].render))
+
+
 def rescore_choice(rows: list[RenderRow], top_k: int, max_per_instance: int) -> list[int]:
-    """Positions in ``rows`` to re-score: best first-pass first (rows with first-pass inliers by
-    those, before every row without; then by first-pass matches; ties: lower render index), at most
+    """Positions in ``rows`` to re-score in :func:`first_pass_order`, at most
     ``max_per_instance`` per instance (0 = no limit), ``top_k`` in all (0 = every row)."""
-    order = sorted(range(len(rows)), key=lambda k: (-rows[k].first_pass_inliers, -rows[k].first_pass, rows[k].render))
+    order = first_pass_order(rows)
     chosen: list[int] = []
     per_instance: dict[int, int] = {}
     for k in order:
