@@ -277,7 +277,11 @@ matching:                   # goal image vs per-instance renders: match tables a
     geometric_top: 0        # this many best-ranked renders re-ranked by their matches' MAGSAC F inliers (0 = off; the geometric_first_pass variant)
     geometric_threshold: 3.0  # px of the feature images
     geometric_iters: 500
-  rescore: {top_k: 4, max_per_instance: 1}    # the full matcher re-scores these (top_k 0 = all, the paper)
+  rescore:                  # the full matcher re-scores these (top_k 0 = all, the paper)
+    top_k: 4
+    max_per_instance: 1
+    escalate_top_k: 0       # unsure localization (no pose, no fitting candidate, agreement < escalate_below): re-score this many and localize again (0 = never; the escalate variant)
+    escalate_below: 0.5
   lightglue: {depth_confidence: 0.95, width_confidence: 0.99, filter_threshold: 0.1}
   sift_ratio: 0.8           # Lowe's ratio of the sift matcher
   geometry: {verify: false, threshold: 3.0, confidence: 0.999, max_iters: 2000}   # RANSAC F inliers (px)
@@ -363,6 +367,7 @@ tables:                     # which variants fill which of the paper's tables (r
     geometric_first_pass: GaussNav, first pass re-ranked by F inliers
     rescore_8: GaussNav, eight instances re-scored
     block_rescore_8: GaussNav, eight re-scored, hypotheses by tiled colour NCC
+    escalate: GaussNav, tiled colour NCC, eight re-scored when the localization is unsure
     training_views: GaussNav, training views only (no object-centred views)
     sensor_renders: GaussNav, renders at the sensor's 42 deg hfov
     classifier: GaussNav, candidates of the three most probable categories
@@ -395,6 +400,7 @@ variants:                   # the paper's ablations: name -> overrides (README, 
   geometric_first_pass: {matching: {first_pass: {geometric_top: 60}}}   # the 60 renders with the most first-pass matches re-ranked by those matches' F inliers
   rescore_8: {matching: {rescore: {top_k: 8}}}             # eight instances re-scored by LightGlue instead of four
   block_rescore_8: {matching: {localize: {agreement_blocks: 4}, rescore: {top_k: 8}}}   # both: eight re-scored, hypotheses by tiled NCC
+  escalate: {matching: {localize: {agreement_blocks: 4}, rescore: {escalate_top_k: 8, escalate_below: 0.5}}}   # tiled NCC; four re-scored, eight where the localization is unsure
   training_views: {renders: {view_source: training}}      # renders from the training views only (the paper), no object-centred cameras
   sensor_renders: {renders: {hfov: 0}}                     # every render at the sensor's 42 deg hfov instead of 70 (goal images: 60-120 deg)
   uniform_prior: {classifier: {predict: {prior: uniform}}, matching: {use_classifier: true}}   # the classifier variant without the training objects' prior

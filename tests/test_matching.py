@@ -518,6 +518,28 @@ def test_match_cli_localizes_the_goal_camera_on_the_tiny_map(tmp_path, store, fr
     again = pd.read_csv(tmp_path / "again_selections.csv", dtype={"episode_id": str}).set_index("episode_id")
     pd.testing.assert_frame_equal(rows.drop(columns="seconds"), again.drop(columns="seconds"))  # deterministic
 
+    # escalation: an unsure view (every view here: agreement < 1) re-scores up to escalate_top_k and
+    # localizes again, which gives what re-scoring that many in the first place gives
+    assert match("one", localize={"enabled": True}, rescore={"top_k": 1}) == 0
+    assert match("esc", localize={"enabled": True},
+                 rescore={"top_k": 1, "escalate_top_k": 2, "escalate_below": 1.0}) == 0
+    assert match("two", localize={"enabled": True}, rescore={"top_k": 2}) == 0
+    one, esc, two = (pd.read_csv(tmp_path / f"{x}_selections.csv", dtype={"episode_id": str}).set_index("episode_id")
+                     for x in ("one", "esc", "two"))
+    assert one.loc["0", "rescored"] == 1 and two.loc["0", "rescored"] == 2
+    assert esc.loc["0", "escalated"] == 1 and esc.loc["0", "rescored"] == 2
+    assert esc.loc["1", "escalated"] == 0  # no goal keypoints: nothing to escalate
+    pd.testing.assert_frame_equal(esc.drop(columns=["seconds", "escalated"]), two.drop(columns=["seconds", "escalated"]))
+    pd.testing.assert_frame_equal(pd.read_csv(tmp_path / "esc_matches.csv"), pd.read_csv(tmp_path / "two_matches.csv"))
+    # a sure view is left alone (no fit test, a bar of -1)
+    assert match("sure", localize={"enabled": True, "min_object_coverage": 0.0, "min_frame_coverage": 0.0},
+                 rescore={"top_k": 1, "escalate_top_k": 2, "escalate_below": -1.0}) == 0
+    sure = pd.read_csv(tmp_path / "sure_selections.csv", dtype={"episode_id": str}).set_index("episode_id")
+    assert (sure.escalated == 0).all() and sure.loc["0", "rescored"] == 1
+    capsys.readouterr()
+    assert match("small", localize={"enabled": True}, rescore={"top_k": 2, "escalate_top_k": 2}) == 2
+    assert "matching.rescore.escalate_top_k" in capsys.readouterr().err
+
     capsys.readouterr()
     assert match("nomap", gaussians=False, localize={"enabled": True}) == 2
     assert "--gaussians" in capsys.readouterr().err

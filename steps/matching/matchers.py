@@ -71,6 +71,7 @@ class EpisodeMatch:
     ranking: tuple[int, ...] = ()  # candidate instances best first (feature matchers); see ranked()
     localization: Localization | None = None  # the goal camera's pose and the candidates' visibility (matching.localize)
     selected_by: str = ""  # "localization" | "matches" (feature matchers); "" otherwise
+    escalated: bool = False  # more renders were re-scored because the localization was unsure (rescore.escalate_top_k)
 
     def ranked(self) -> list[int]:
         """Instances best first, the selection first (a verifying agent's fallbacks); [] when none was selected."""
@@ -167,8 +168,43 @@ class FeatureMatcher:
         rows = [RenderRow(r, i, int(pairs.shape[0])) for (r, i), pairs in zip(renders, first)]
         if p.first_pass.geometric_top:
             self.rank_geometrically(goal, rows, first)
-        correspondences = []  # (render, world points [M, 3], goal pixels [M, 2]) of the re-scored pairs
-        for k in rescore_choice(rows, p.rescore.top_k, p.rescore.max_per_instance):
+        correspondences: list = []  # (render, world points [M, 3], goal pixels [M, 2]) of the re-scored pairs
+        self.rescore(goal, rows, rescore_choice(rows, p.rescore.top_k, p.rescore.max_per_instance), correspondences)
+        localization = self.localize_goal(episode, correspondences)
+        escalated = False
+        if p.rescore.escalates and self.localizer is not None and self.unsure(localization):
+            # the same choice with a larger budget: its first top_k are the pairs already re-scored,
+            # so the result equals that of re-scoring escalate_top_k in the first place
+            more = [k for k in rescore_choice(rows, p.rescore.escalate_top_k, p.rescore.max_per_instance)
+                    if not rows[k].rescored]
+            if more:
+                self.rescore(goal, rows, more, correspondences)
+                localization = self.localize_goal(episode, correspondences)
+                escalated = True
+        selection = select_instance(rows, p.score)
+        if selection.instance != NO_INSTANCE and selection.best < p.min_score:
+            return EpisodeMatch(Selection(NO_INSTANCE, selection.best, selection.second), rows, BELOW_MIN_SCORE,
+                                len(goal), escalated=escalated)
+        ranking = rank_instances(rows, p.score, selection.instance)
+        selected_by = "matches"
+        if localization is not None:
+            weighted = localization.selectable()  # the candidates that fit the goal image, if any
+            if episode.prior and p.localize.prior_power > 0:
+                prior = dict(zip(episode.candidates, episode.prior))
+                weighted = {i: v * prior[i] ** p.localize.prior_power for i, v in weighted.items()}
+            by_view = rank_by_visibility(weighted, p.localize.min_visible)
+            if by_view:
+                ranking = by_view + [i for i in ranking if i not in by_view]
+                selection = selection_of(rows, p.score, ranking[0])
+                selected_by = "localization"
+        return EpisodeMatch(selection, rows, OK, len(goal), tuple(ranking), localization, selected_by, escalated)
+
+    def rescore(self, goal: Features, rows: list[RenderRow], chosen: list[int], correspondences: list) -> None:
+        """Re-score the rows at positions ``chosen`` with the full matcher (their ``matches``,
+        ``inliers``, ``object_inliers``) and, with a localizer, append each pair's lifted
+        correspondences (render, world points [M, 3], goal pixels [M, 2]) to ``correspondences``."""
+        p = self.params
+        for k in chosen:
             row = rows[k]
             render = self.renders.features(row.render)
             pairs = self.scorer(goal, render)  # [M, 2]
@@ -186,27 +222,24 @@ class FeatureMatcher:
             if self.localizer is not None and len(pairs):
                 world, valid = self.localizer.lift(row.render, points, self.renders.image_size[row.render])
                 correspondences.append((row.render, world[valid], goal.keypoints[pairs[valid, 0]] + 0.5))
-        selection = select_instance(rows, p.score)
-        if selection.instance != NO_INSTANCE and selection.best < p.min_score:
-            return EpisodeMatch(Selection(NO_INSTANCE, selection.best, selection.second), rows, BELOW_MIN_SCORE,
-                                len(goal))
-        ranking = rank_instances(rows, p.score, selection.instance)
-        localization, selected_by = None, "matches"
-        if self.localizer is not None:
-            k_goal, width = self.goal_intrinsics(episode.goal_index)
-            localization = self.localizer.localize(self.goal_thumbnails[episode.goal_index], k_goal, width,
-                                                   correspondences, list(episode.candidates))
-            if localization is not None:
-                weighted = localization.selectable()  # the candidates that fit the goal image, if any
-                if episode.prior and p.localize.prior_power > 0:
-                    prior = dict(zip(episode.candidates, episode.prior))
-                    weighted = {i: v * prior[i] ** p.localize.prior_power for i, v in weighted.items()}
-                by_view = rank_by_visibility(weighted, p.localize.min_visible)
-                if by_view:
-                    ranking = by_view + [i for i in ranking if i not in by_view]
-                    selection = selection_of(rows, p.score, ranking[0])
-                    selected_by = "localization"
-        return EpisodeMatch(selection, rows, OK, len(goal), tuple(ranking), localization, selected_by)
+
+    def localize_goal(self, episode: Episode, correspondences: list) -> Localization | None:
+        """The goal camera localized from the re-scored pairs (None without a localizer or a pose)."""
+        if self.localizer is None:
+            return None
+        k_goal, width = self.goal_intrinsics(episode.goal_index)
+        return self.localizer.localize(self.goal_thumbnails[episode.goal_index], k_goal, width, correspondences,
+                                       list(episode.candidates))
+
+    def unsure(self, localization: Localization | None) -> bool:
+        """Whether the localization leaves the selection in doubt (``rescore.escalate_below``): no
+        pose, no candidate fitting the goal image (with the fit test on), or a chosen view whose
+        colour agrees with the goal image less than ``escalate_below``."""
+        if localization is None:
+            return True
+        if self.params.localize.checks_fit and not localization.fitting:
+            return True
+        return localization.agreement < self.params.rescore.escalate_below
 
 
 def selection_of(rows: list[RenderRow], score: str, instance: int) -> Selection:

@@ -60,7 +60,7 @@ SELECTION_COLUMNS = ("scene", "episode_id", "goal_index", "goal_image_id", "pred
                      "candidates", "candidate_instances", "candidate_renders", "rescored", "goal_keypoints",
                      "selected_instance", "best_matches", "second_matches", "seconds", "status", "ranking",
                      "selected_by", "pose_hypotheses", "pose_inliers", "pose_agreement", "goal_camera_x", "goal_camera_y",
-                     "goal_camera_z", "selected_visibility", "selected_coverage", "fitting_candidates")
+                     "goal_camera_z", "selected_visibility", "selected_coverage", "fitting_candidates", "escalated")
 
 
 # ----------------------------------------------------------------------------- features
@@ -241,7 +241,7 @@ def selection_table(scene: str, results: list[EpisodeResult]) -> pd.DataFrame:
                      len(e.candidates), ";".join(str(i) for i in e.candidates), len(m.rows),
                      sum(row.rescored for row in m.rows), m.goal_keypoints, m.selection.instance, m.selection.best,
                      m.selection.second, round(r.seconds, 6), m.status, ";".join(str(i) for i in m.ranked()),
-                     m.selected_by, *pose))
+                     m.selected_by, *pose, int(m.escalated)))
     return pd.DataFrame(rows, columns=list(SELECTION_COLUMNS))
 
 
