@@ -7,7 +7,8 @@
   (:func:`steps.matching.selection.select_instance`). With ``localize.enabled`` the re-scored
   matches localize the goal camera in the map and the candidate centred in its view is selected
   instead, among the candidates that fit the goal image where any does (:mod:`steps.matching.localize`;
-  i_max when no pose or no visible candidate is found).
+  i_max when no pose or no visible candidate is found). With ``rescore.escalate_top_k``, an
+  unsure localization re-scores more renders and localizes again (:meth:`FeatureMatcher.unsure`).
 - ``random`` (:class:`RandomMatcher`): a candidate instance drawn uniformly, seeded by
   (seed, scene, episode id).
 - ``oracle`` (:class:`OracleMatcher`, evaluation only): the true instance of the goal object, from

@@ -302,6 +302,7 @@ def scene_summary(scene: str, params: MatchingParams, matcher: Matcher, results:
                "setup_seconds": setup_seconds,
                "first_pass_pairs": sum(len(r.match.rows) for r in results),
                "rescored_pairs": sum(row.rescored for r in results for row in r.match.rows),
+               "escalated_episodes": sum(r.match.escalated for r in results),
                "status_counts": statuses, "params": as_dict(params), "config": stage_config or {}}
     if isinstance(matcher, FeatureMatcher):
         for name, store in (("goal", matcher.goals), ("render", matcher.renders)):
