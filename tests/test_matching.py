@@ -520,10 +520,10 @@ def test_match_cli_localizes_the_goal_camera_on_the_tiny_map(tmp_path, store, fr
 
     # escalation: an unsure view (every view here: agreement < 1) re-scores up to escalate_top_k and
     # localizes again, which gives what re-scoring that many in the first place gives
-    assert match("one", localize={"enabled": True}, rescore={"top_k": 1}) == 0
+    assert match("one", localize={"enabled": True}, rescore={"top_k": 1, "escalate_top_k": 0}) == 0
     assert match("esc", localize={"enabled": True},
                  rescore={"top_k": 1, "escalate_top_k": 2, "escalate_below": 1.0}) == 0
-    assert match("two", localize={"enabled": True}, rescore={"top_k": 2}) == 0
+    assert match("two", localize={"enabled": True}, rescore={"top_k": 2, "escalate_top_k": 0}) == 0
     one, esc, two = (pd.read_csv(tmp_path / f"{x}_selections.csv", dtype={"episode_id": str}).set_index("episode_id")
                      for x in ("one", "esc", "two"))
     assert one.loc["0", "rescored"] == 1 and two.loc["0", "rescored"] == 2
@@ -536,9 +536,11 @@ def test_match_cli_localizes_the_goal_camera_on_the_tiny_map(tmp_path, store, fr
                  rescore={"top_k": 1, "escalate_top_k": 2, "escalate_below": -1.0}) == 0
     sure = pd.read_csv(tmp_path / "sure_selections.csv", dtype={"episode_id": str}).set_index("episode_id")
     assert (sure.escalated == 0).all() and sure.loc["0", "rescored"] == 1
-    capsys.readouterr()
-    assert match("small", localize={"enabled": True}, rescore={"top_k": 2, "escalate_top_k": 2}) == 2
-    assert "matching.rescore.escalate_top_k" in capsys.readouterr().err
+    # a budget that is not above top_k adds nothing
+    assert match("small", localize={"enabled": True}, rescore={"top_k": 2, "escalate_top_k": 2,
+                                                              "escalate_below": 1.0}) == 0
+    small = pd.read_csv(tmp_path / "small_selections.csv", dtype={"episode_id": str}).set_index("episode_id")
+    pd.testing.assert_frame_equal(small.drop(columns="seconds"), two.drop(columns="seconds"))
 
     capsys.readouterr()
     assert match("nomap", gaussians=False, localize={"enabled": True}) == 2

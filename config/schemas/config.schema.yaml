@@ -492,7 +492,7 @@ properties:
         properties:
           top_k: {type: integer, minimum: 0, default: 4, description: "renders re-scored, best first pass first; 0 = all (the paper's exhaustive matching)"}
           max_per_instance: {type: integer, minimum: 0, default: 1, description: "at most this many per instance; 0 = no limit"}
-          escalate_top_k: {type: integer, minimum: 0, default: 0, description: "when the goal-camera localization is unsure, re-score up to this many renders in all (more than top_k) and localize again; 0 = never"}
+          escalate_top_k: {type: integer, minimum: 0, default: 0, description: "when the goal-camera localization is unsure, re-score up to this many renders in all and localize again; 0, or not above top_k (or top_k 0 = all), never"}
           escalate_below: {type: number, minimum: -1, maximum: 1, default: 0.5, description: "unsure: no pose hypothesis, no candidate fitting the goal image (with the fit test), or the chosen view's colour agreement (localize.agreement_blocks) below this"}
       lightglue:
         type: object

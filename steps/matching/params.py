@@ -61,17 +61,14 @@ class RescoreParams:
 
     top_k: int  # renders re-scored, best first-pass score first; 0 = every candidate render
     max_per_instance: int  # at most this many of them per instance (0 = no limit)
-    escalate_top_k: int  # with the localization unsure, re-score up to this many in all and localize again (0 = never)
+    escalate_top_k: int  # with the localization unsure, re-score up to this many in all and localize again (0 or <= top_k: never)
     escalate_below: float  # ... unsure: no pose, no fitting candidate, or the chosen view's colour agreement below this
-
-    def __post_init__(self) -> None:
-        if self.escalate_top_k and not (self.top_k and self.escalate_top_k > self.top_k):
-            raise ParamsError(f"config key 'matching.rescore.escalate_top_k' ({self.escalate_top_k}) must be 0 or "
-                              f"larger than matching.rescore.top_k ({self.top_k}, which must not be 0 = all)")
 
     @property
     def escalates(self) -> bool:
-        return self.escalate_top_k > 0
+        """Whether an unsure localization can add renders: a budget above ``top_k`` (with ``top_k`` 0
+        every render is re-scored already, and a budget at or below ``top_k`` adds none)."""
+        return self.top_k > 0 and self.escalate_top_k > self.top_k
 
 
 @dataclass(frozen=True)
