@@ -42,9 +42,9 @@ def main() -> int:
     args = parser.parse_args()
     scene_dir = args.root / args.scene
     variant_dir = scene_dir / "default"
-    for name in ("goal_images.h5",):
-        if not (scene_dir / name).is_file():
-            print(f"error: {scene_dir / name} is missing (run the main job first)", file=sys.stderr)
+    for path in (scene_dir / "goal_images.h5", variant_dir / "render_features.h5"):
+        if not path.is_file():
+            print(f"error: {path} is missing (run the main job first)", file=sys.stderr)
             return 2
     results = {}
     for variant in args.variants:
