@@ -368,6 +368,7 @@ tables:                     # which variants fill which of the paper's tables (r
     rescore_8: GaussNav, eight instances re-scored
     block_rescore_8: GaussNav, eight re-scored, hypotheses by tiled colour NCC
     escalate: GaussNav, tiled colour NCC, eight re-scored when the localization is unsure
+    soft_prior: GaussNav, localized view weighted by the classifier's probabilities
     training_views: GaussNav, training views only (no object-centred views)
     sensor_renders: GaussNav, renders at the sensor's 42 deg hfov
     classifier: GaussNav, candidates of the three most probable categories
@@ -401,6 +402,7 @@ variants:                   # the paper's ablations: name -> overrides (README, 
   rescore_8: {matching: {rescore: {top_k: 8}}}             # eight instances re-scored by LightGlue instead of four
   block_rescore_8: {matching: {localize: {agreement_blocks: 4}, rescore: {top_k: 8}}}   # both: eight re-scored, hypotheses by tiled NCC
   escalate: {matching: {localize: {agreement_blocks: 4}, rescore: {escalate_top_k: 8, escalate_below: 0.5}}}   # tiled NCC; four re-scored, eight where the localization is unsure
+  soft_prior: {matching: {use_classifier: true, top_categories: 6, localize: {prior_power: 1.0}}}   # every instance a candidate; the localized view's candidates weighted by p(category)
   training_views: {renders: {view_source: training}}      # renders from the training views only (the paper), no object-centred cameras
   sensor_renders: {renders: {hfov: 0}}                     # every render at the sensor's 42 deg hfov instead of 70 (goal images: 60-120 deg)
   uniform_prior: {classifier: {predict: {prior: uniform}}, matching: {use_classifier: true}}   # the classifier variant without the training objects' prior

@@ -23,7 +23,7 @@ from steps.matching.localize import (
     solve_goal_pose,
 )
 from steps.matching.params import LocalizeParams
-from steps.matching.selection import rank_by_visibility
+from steps.matching.selection import rank_by_visibility, weigh_by_prior
 from steps.renders.render import MapTensors, render_poses
 
 PARAMS = LocalizeParams(enabled=True, min_inliers=12, reprojection_px=2.0, max_iters=1000, confidence=0.999,
@@ -189,6 +189,18 @@ def test_block_agreement_is_the_mean_ncc_of_the_tiles():
 def test_rank_by_visibility_keeps_the_visible_most_first():
     assert rank_by_visibility({3: 5.0, 1: 5.0, 2: 9.0, 7: 0.5}, 1.0) == [2, 1, 3]
     assert rank_by_visibility({3: 0.5}, 1.0) == []
+
+
+def test_the_classifier_prior_reweighs_the_visible_candidates():
+    """localize.prior_power: visibility x p(category)^power; a strong enough prior turns the
+    ranking, power 0 or no prior leaves it as it is."""
+    visibility = {0: 400.0, 1: 100.0}
+    prior = {0: 0.1, 1: 0.8}
+    assert weigh_by_prior(visibility, prior, 0.0) == visibility
+    assert weigh_by_prior(visibility, {}, 2.0) == visibility
+    assert weigh_by_prior(visibility, prior, 1.0) == pytest.approx({0: 40.0, 1: 80.0})
+    assert rank_by_visibility(weigh_by_prior(visibility, prior, 0.5), 1.0) == [0, 1]  # 126 vs 89
+    assert rank_by_visibility(weigh_by_prior(visibility, prior, 1.0), 1.0) == [1, 0]
 
 
 FIT = dataclasses.replace(PARAMS, min_object_coverage=0.6, min_frame_coverage=0.01)

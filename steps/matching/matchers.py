@@ -41,6 +41,7 @@ from .selection import (
     rank_by_visibility,
     rescore_choice,
     select_instance,
+    weigh_by_prior,
 )
 
 # statuses of an episode's selection (selections.csv ``status``)
@@ -189,10 +190,9 @@ class FeatureMatcher:
         ranking = rank_instances(rows, p.score, selection.instance)
         selected_by = "matches"
         if localization is not None:
-            weighted = localization.selectable()  # the candidates that fit the goal image, if any
-            if episode.prior and p.localize.prior_power > 0:
-                prior = dict(zip(episode.candidates, episode.prior))
-                weighted = {i: v * prior[i] ** p.localize.prior_power for i, v in weighted.items()}
+            # the candidates that fit the goal image (if any), weighted by the classifier's prior
+            weighted = weigh_by_prior(localization.selectable(), dict(zip(episode.candidates, episode.prior)),
+                                      p.localize.prior_power)
             by_view = rank_by_visibility(weighted, p.localize.min_visible)
             if by_view:
                 ranking = by_view + [i for i in ranking if i not in by_view]

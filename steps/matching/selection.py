@@ -128,6 +128,14 @@ def rank_instances(rows: list[RenderRow], score: str, selected: int) -> list[int
     return [selected, *others]
 
 
+def weigh_by_prior(visibility: dict[int, float], prior: dict[int, float], power: float) -> dict[int, float]:
+    """Visibility x p(category)^``power`` per instance (``prior``: the classifier's probability of
+    each candidate's category); ``power`` 0 or no prior leaves ``visibility`` as it is."""
+    if power <= 0 or not prior:
+        return dict(visibility)
+    return {i: v * prior[i] ** power for i, v in visibility.items()}
+
+
 def rank_by_visibility(visibility: dict[int, float], min_visible: float) -> list[int]:
     """Instances whose visibility in the localized goal view is at least ``min_visible``, most
     visible first (ties: the lower id); empty when none is (the selection then falls back to Omega)."""
