@@ -19,12 +19,15 @@ from steps.matching.localize import (
     GoalLocalizer,
     centre_weights,
     colour_agreement,
+    SETTINGS,
     lift_render_points,
+    reaching_view,
     solve_goal_pose,
 )
 from steps.matching.params import LocalizeParams
 from steps.matching.selection import rank_by_visibility, weigh_by_prior
-from steps.renders.render import MapTensors, render_poses
+from steps.raster import Camera, rasterize
+from steps.renders.render import MEMBER_LOGIT, MapTensors, render_poses
 
 PARAMS = LocalizeParams(enabled=True, min_inliers=12, reprojection_px=2.0, max_iters=1000, confidence=0.999,
                         resolution=64, agreement_blocks=1, centre_sigma=0.3, min_visible=1.0, prior_power=0.0,
@@ -156,6 +159,37 @@ def test_the_localized_view_tells_identical_copies_apart(scene, goal_chair):
     assert found.visibility[goal_chair] > 5 * max(found.visibility[other], 1.0)
     assert rank_by_visibility(found.visibility, PARAMS.min_visible)[0] == goal_chair
     assert localizer.localize(goal_small, k_goal, size, [], [0, 1]) is None  # nothing to localize with
+
+
+@pytest.mark.parametrize("eye, target", [([0.3, 1.2, 1.0], [0.0, 0.8, -3.0]),  # the room, most of it in view
+                                         ([2.5, 1.0, -3.0], [2.9, 0.3, -3.9]),  # a corner: most of it out of view
+                                         ([-1.0, 0.9, -1.2], CHAIRS[0])])  # close to one chair
+def test_the_view_renders_only_what_reaches_it_and_equals_the_whole_map(scene, eye, target):
+    """GoalLocalizer.view rasterizes the Gaussians of reaching_view only; the colour and the
+    candidates' channels must equal those of the whole map with one-hot member logits."""
+    tensors, members = scene
+    localizer = GoalLocalizer(PARAMS, tensors, members, np.zeros((1, 4, 4), np.float32), np.eye(4)[None],
+                              np.eye(3), seed=0)
+    s = PARAMS.resolution
+    w2c = c2w_habitat_to_w2c_opencv(camera_at(eye, target))
+    k = intrinsics(s, s, HFOV)
+    colour, weight = localizer.view(w2c, k, s, [0, 1])
+    n = len(tensors)
+    logits = torch.full((n, 3), -MEMBER_LOGIT)
+    logits[:, -1] = MEMBER_LOGIT
+    for channel in (0, 1):
+        logits[members[channel], -1] = -MEMBER_LOGIT
+        logits[members[channel], channel] = MEMBER_LOGIT
+    whole = rasterize(tensors.means, tensors.log_radii, tensors.logit_opacities, tensors.colours,
+                      Camera(torch.tensor(k, dtype=torch.float32), torch.tensor(w2c, dtype=torch.float32), s, s),
+                      logits, settings=dataclasses.replace(SETTINGS, with_stats=True))
+    np.testing.assert_allclose(colour, whole.colour.clamp(0, 1).numpy(), atol=1e-6)
+    np.testing.assert_allclose(weight, whole.semantics[..., :-1].numpy(), atol=1e-6)
+    index = reaching_view(tensors, w2c, k, s, s).numpy()
+    assert (np.diff(index) > 0).all()  # ascending: the map's order
+    drawn = np.nonzero(whole.stats.radii2d.numpy() > 0)[0]  # what the rasterizer kept of the whole map
+    assert len(drawn) > 0 and np.isin(drawn, index).all()
+    assert len(index) < 0.9 * n  # the room behind or beside the camera is left out
 
 
 def test_centre_weights_and_agreement():

@@ -41,6 +41,7 @@ from dataclasses import dataclass, field
 import cv2
 import numpy as np
 import torch
+from torch import Tensor
 
 from ..geometry import c2w_habitat_to_w2c_opencv
 from ..raster import Camera, RasterSettings, rasterize
@@ -146,6 +147,25 @@ def _ncc(render: np.ndarray, goal: np.ndarray) -> float:
     return float((a * b).sum() / denominator) if denominator > 0 else 0.0
 
 
+def reaching_view(tensors: MapTensors, w2c: np.ndarray, k: np.ndarray, width: int, height: int,
+                  margin_px: float = 2.0) -> Tensor:
+    """int64 [M], ascending: the Gaussians whose footprint may reach a ``width`` x ``height`` view
+    from ``w2c`` (OpenCV, [4, 4]) with pinhole ``k`` [3, 3]; a superset of those the rasterizer
+    draws (its centre in front of the near plane, its box of ``cutoff_sigma`` (+ 0.5) projected
+    radii, by the mean focal length, plus ``margin_px`` overlapping the image)."""
+    device = tensors.means.device
+    e = torch.as_tensor(np.asarray(w2c, np.float64)[:3], dtype=torch.float32, device=device)  # [3, 4]
+    p = tensors.means @ e[:, :3].T + e[:, 3]  # [N, 3] camera coordinates
+    z = p[:, 2]
+    focal = 0.5 * (float(k[0, 0]) + float(k[1, 1]))
+    reach = (SETTINGS.cutoff_sigma + 0.5) * focal * tensors.log_radii.reshape(-1).exp() + margin_px * z  # [N] px x z
+    u = float(k[0, 0]) * p[:, 0] + float(k[0, 1]) * p[:, 1] + float(k[0, 2]) * z  # [N] px x z
+    v = float(k[1, 1]) * p[:, 1] + float(k[1, 2]) * z
+    keep = (z > 0.5 * SETTINGS.near) & (u + reach >= 0) & (u - reach <= width * z) & (v + reach >= 0) \
+        & (v - reach <= height * z)
+    return torch.nonzero(keep).flatten()
+
+
 class GoalLocalizer:
     """Localizes goal cameras in one scene's map and scores candidate instances there."""
 
@@ -175,15 +195,22 @@ class GoalLocalizer:
         k[2, 2] = 1.0
         n = len(self.tensors)
         device = self.tensors.means.device
-        logits = torch.full((n, len(candidates) + 1), -MEMBER_LOGIT, dtype=torch.float32, device=device)  # [N, C + 1]
+        # only the Gaussians that can reach the view: the rasterizer culls the others itself, and
+        # the subset keeps their order, so the render is the same (the map is a whole house; the
+        # view sees a part, and the C + 1 member channels are made for that part only)
+        index = reaching_view(self.tensors, w2c, k, s, s)  # [M] ascending
+        position = torch.full((n,), -1, dtype=torch.int64, device=device)  # Gaussian -> its row in the subset
+        position[index] = torch.arange(len(index), device=device)
+        logits = torch.full((len(index), len(candidates) + 1), -MEMBER_LOGIT, dtype=torch.float32, device=device)  # [M, C + 1]
         logits[:, -1] = MEMBER_LOGIT  # the last channel: every Gaussian that is no candidate's
         for channel, instance in enumerate(candidates):
-            index = torch.as_tensor(np.asarray(self.members[instance], np.int64), device=device)
-            logits[index, -1] = -MEMBER_LOGIT
-            logits[index, channel] = MEMBER_LOGIT
+            rows = position[torch.as_tensor(np.asarray(self.members[instance], np.int64), device=device)]
+            rows = rows[rows >= 0]
+            logits[rows, -1] = -MEMBER_LOGIT
+            logits[rows, channel] = MEMBER_LOGIT
         cam = Camera(torch.as_tensor(k, dtype=torch.float32, device=device),
                      torch.as_tensor(w2c, dtype=torch.float32, device=device), s, s)
-        t = self.tensors
+        t = self.tensors.subset(index)
         out = rasterize(t.means, t.log_radii, t.logit_opacities, t.colours, cam, logits, settings=SETTINGS)
         return out.colour.clamp(0.0, 1.0).cpu().numpy(), out.semantics[..., :-1].cpu().numpy()
 
