@@ -19,7 +19,10 @@ from steps.matching import weights
 from steps.matching.__main__ import main
 from steps.matching.feature_store import FeatureFileError, read_features, write_features
 from steps.matching.features import DiskExtractor, Features, resize_to_max_side
+from steps.matching import first_pass
 from steps.matching.first_pass import (
+    DescriptorBank,
+    first_pass_many,
     first_pass_matches,
     first_pass_matches_reference,
     normalized,
@@ -103,6 +106,66 @@ def test_first_pass_breaks_exact_ties_as_its_reference(ratio, mutual):
     fast = first_pass_matches(normalized(d0), normalized(d1), ratio, mutual)
     np.testing.assert_array_equal(fast, first_pass_matches_reference(d0, d1, ratio, mutual))
     assert len(fast) > 0
+
+
+def many(desc0: np.ndarray, images: list[np.ndarray], ratio: float, mutual: bool, order=None) -> list[np.ndarray]:
+    bank = DescriptorBank.of([np.asarray(d, np.float32) for d in images])
+    return first_pass_many(normalized(desc0), bank, list(range(len(images))) if order is None else order, ratio, mutual)
+
+
+@pytest.mark.parametrize("ratio, mutual", [(0.95, True), (0.8, False), (1.0, True), (1.0, False)])
+def test_the_bfloat16_first_pass_over_many_images_matches_the_reference(ratio, mutual, monkeypatch):
+    """first_pass_many takes the products in bfloat16 and settles what their error could turn
+    exactly: the pairs are the reference's, for images of any size (none, one keypoint, many),
+    in any order and across blocks (a block of 40 rows here)."""
+    monkeypatch.setattr(first_pass, "BLOCK_ROWS", 40)
+    rng = np.random.default_rng(5)
+    d0 = rng.normal(size=(60, 32)).astype(np.float32)
+    images = []
+    for n in (50, 0, 1, 35, 80, 2, 44):
+        near = d0[rng.choice(60, min(n, 30), replace=False)] + 0.25 * rng.normal(size=(min(n, 30), 32))
+        images.append(np.concatenate([near, rng.normal(size=(n - min(n, 30), 32))]).astype(np.float32)[rng.permutation(n)])
+    order = [4, 0, 1, 6, 2, 3, 5]
+    got = many(d0, images, ratio, mutual, order)
+    for pairs, r in zip(got, order):
+        np.testing.assert_array_equal(pairs, first_pass_matches_reference(d0, images[r], ratio, mutual))
+    assert sum(len(p) for p in got) > 20
+    assert many(d0[:0], images, ratio, mutual)[0].shape == (0, 2)
+
+
+@pytest.mark.parametrize("ratio, mutual", [(0.95, True), (1.0, True), (1.0, False)])
+def test_the_bfloat16_first_pass_breaks_exact_ties_as_its_reference(ratio, mutual):
+    """Copies of descriptors (equal bfloat16 products and equal exact ones): the lower index wins."""
+    rng = np.random.default_rng(7)
+    base = rng.normal(size=(20, 16)).astype(np.float32)
+    d1 = np.concatenate([base, base[:8], rng.normal(size=(6, 16)).astype(np.float32)])[rng.permutation(34)]
+    d0 = np.concatenate([base[:12] + 0.05 * rng.normal(size=(12, 16)), base[12:16], base[12:16]]).astype(np.float32)
+    got = many(d0, [d1, d1[:17]], ratio, mutual)
+    np.testing.assert_array_equal(got[0], first_pass_matches_reference(d0, d1, ratio, mutual))
+    np.testing.assert_array_equal(got[1], first_pass_matches_reference(d0, d1[:17], ratio, mutual))
+    assert len(got[0]) > 0
+
+
+def test_the_bfloat16_first_pass_settles_near_ties_exactly():
+    """Second neighbours within the bfloat16 error of the ratio-test boundary and of the nearest:
+    the approximation alone would turn some of them; the exact settling keeps the reference's pairs."""
+    rng = np.random.default_rng(11)
+    d0 = normalized(rng.normal(size=(200, 64)).astype(np.float32)).numpy()
+    tangent = normalized(rng.normal(size=(200, 64)).astype(np.float32)).numpy()
+    tangent -= (tangent * d0).sum(1, keepdims=True) * d0
+    tangent /= np.linalg.norm(tangent, axis=1, keepdims=True)
+    # nearest at cos 0.9; second at a cos around the ratio boundary (0.95^2 of the squared distance)
+    boundary = 1.0 - 0.9025 ** -1 * (1.0 - 0.9)
+    seconds = boundary + rng.uniform(-0.004, 0.004, 200)
+    def at(cos, t):
+        return cos[:, None] * d0 + np.sqrt(1 - cos[:, None] ** 2) * t
+    other = normalized(rng.normal(size=(200, 64)).astype(np.float32)).numpy()
+    other -= (other * d0).sum(1, keepdims=True) * d0 + (other * tangent).sum(1, keepdims=True) * tangent
+    other /= np.linalg.norm(other, axis=1, keepdims=True)
+    d1 = np.concatenate([at(np.full(200, 0.9), tangent), at(seconds, other)]).astype(np.float32)
+    got = many(d0, [d1], 0.95, True)[0]
+    np.testing.assert_array_equal(got, first_pass_matches_reference(d0, d1, 0.95, True))
+    assert 0 < len(got) < 200  # both outcomes occur
 
 
 def test_first_pass_is_stricter_with_mutual_and_a_lower_ratio():

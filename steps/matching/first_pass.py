@@ -12,9 +12,20 @@ nearest (element-wise across image 0's keypoints, so it vectorises), and the mut
 rows of only the nearest neighbours that pass the ratio test. A column-wise top-2 and a full
 column arg max in torch cost more than the product itself. :func:`first_pass_matches_reference`
 is its slow twin (a Python loop over keypoints, float64), held against it by the tests.
+
+:func:`first_pass_many` gives the same pairs for one image 0 against many images 1 (a
+:class:`DescriptorBank`, e.g. every render of a scene) at a third of the product's cost: the
+products are taken in bfloat16 (one call per block of images), whose error on unit vectors is
+below ``BF16_ERROR`` (inputs 2 x 2^-9, output 2^-9, float32 accumulation: 0.0059; measured at most
+0.0034 on DISK descriptors), and every decision the error could turn is settled by exact (float64)
+dot products: a ratio test within the bound of either outcome, a nearest neighbour within twice
+the bound of the second, the rivals of a mutual check. The rest is decided on the approximation,
+where the bound proves the outcome.
 """
 
 from __future__ import annotations
+
+from dataclasses import dataclass
 
 import numba
 import numpy as np
@@ -87,6 +98,176 @@ def _first_pass_kernel(sim_t: np.ndarray, ratio: float, mutual: bool) -> np.ndar
             pairs[count, 1] = nearest[i]
             count += 1
     return pairs
+
+
+BF16_ERROR = 2.0 ** -7  # bound used on |bfloat16 product - exact| of unit vectors (0.0059 in theory)
+BLOCK_ROWS = 16384  # image-1 keypoints per bfloat16 product
+
+
+@dataclass(frozen=True)
+class DescriptorBank:
+    """Unit descriptors of many images, concatenated: float32 for exact products, bfloat16 for the
+    approximate pass."""
+
+    unit: Tensor  # float32 [K, D], rows of image r at offsets[r]:offsets[r + 1]
+    unit_bf16: Tensor  # bfloat16 [K, D]
+    offsets: np.ndarray  # int64 [R + 1]
+
+    @classmethod
+    def of(cls, descriptors: list[np.ndarray | Tensor]) -> DescriptorBank:
+        units = [normalized(d) for d in descriptors]  # float32 [N_r, D]
+        dim = units[0].shape[1] if units else 0
+        unit = torch.cat(units) if units else torch.zeros((0, dim))
+        offsets = np.concatenate([[0], np.cumsum([len(u) for u in units])]).astype(np.int64)
+        return cls(unit.contiguous(), unit.bfloat16().contiguous(), offsets)
+
+    def __len__(self) -> int:
+        return int(self.offsets.shape[0] - 1)
+
+    def image(self, r: int) -> Tensor:
+        """float32 [N_r, D] unit descriptors of image ``r``."""
+        return self.unit[int(self.offsets[r]):int(self.offsets[r + 1])]
+
+
+@torch.inference_mode()
+def first_pass_many(desc0: Tensor, bank: DescriptorBank, images: list[int], ratio: float,
+                    mutual: bool) -> list[np.ndarray]:
+    """:func:`first_pass_matches` of ``desc0`` [N0, D] (unit rows) against each of ``images``
+    (indices into ``bank``): int64 [M, 2] pairs per image, in the order of ``images``."""
+    n0 = desc0.shape[0]
+    out: list[np.ndarray] = [np.zeros((0, 2), np.int64)] * len(images)
+    if n0 == 0 or not images:
+        return out
+    goal = desc0.float().contiguous()
+    goal_np = goal.numpy()
+    goal_bf16 = goal.bfloat16()
+    start = 0
+    while start < len(images):  # blocks of about BLOCK_ROWS image-1 keypoints
+        stop, rows = start, 0
+        while stop < len(images) and (stop == start or rows < BLOCK_ROWS):
+            rows += int(bank.offsets[images[stop] + 1] - bank.offsets[images[stop]])
+            stop += 1
+        block = images[start:stop]
+        spans = [(int(bank.offsets[r]), int(bank.offsets[r + 1])) for r in block]
+        offsets = np.concatenate([[0], np.cumsum([b - a for a, b in spans])]).astype(np.int64)
+        if all(spans[k][1] == spans[k + 1][0] for k in range(len(spans) - 1)):  # consecutive: no copy
+            exact, approx_in = bank.unit[spans[0][0]:spans[-1][1]], bank.unit_bf16[spans[0][0]:spans[-1][1]]
+        else:
+            exact = torch.cat([bank.unit[a:b] for a, b in spans])
+            approx_in = torch.cat([bank.unit_bf16[a:b] for a, b in spans])
+        approx = (approx_in @ goal_bf16.T).view(torch.int16).numpy().view(np.uint16)  # bfloat16 bits [K_b, N0]
+        keep, nearest = _first_pass_block(approx, offsets, goal_np, exact.numpy(), float(ratio), bool(mutual),
+                                          BF16_ERROR)
+        for k in range(len(block)):
+            rows_kept = np.flatnonzero(keep[k])
+            out[start + k] = np.stack([rows_kept, nearest[k, rows_kept]], axis=1).astype(np.int64)
+        start = stop
+    return out
+
+
+@numba.njit(cache=True, fastmath=True)
+def _dot(a: np.ndarray, b: np.ndarray) -> float:
+    """float64 dot product of two float32 rows (its rounding is far below float32's)."""
+    acc = 0.0
+    for d in range(a.shape[0]):
+        acc += np.float64(a[d]) * np.float64(b[d])
+    return acc
+
+
+@numba.njit(cache=True)
+def _distance(cos: float) -> float:
+    return np.sqrt(max(0.0, 2.0 - 2.0 * cos))
+
+
+@numba.njit(cache=True, parallel=True)
+def _first_pass_block(approx: np.ndarray, offsets: np.ndarray, goal: np.ndarray, exact: np.ndarray,
+                      ratio: float, mutual: bool, eps: float) -> tuple[np.ndarray, np.ndarray]:
+    """(keep bool [B, N0], nearest int64 [B, N0]) of the B images of one block: ``approx`` uint16
+    [K_b, N0] bfloat16 bits of the products (image-1 keypoint x goal keypoint), ``offsets`` [B + 1]
+    the images' rows in it and in ``exact`` float32 [K_b, D] (their unit descriptors); ``goal``
+    float32 [N0, D]; ``eps`` bounds |approx - exact product|."""
+    n_images = offsets.shape[0] - 1
+    n0 = approx.shape[1]
+    keep = np.zeros((n_images, n0), np.bool_)
+    nearest = np.zeros((n_images, n0), np.int64)
+    for r in numba.prange(n_images):
+        base = offsets[r]
+        n1 = offsets[r + 1] - base
+        if n1 == 0:
+            continue
+        bits = np.empty(n0, np.uint32)
+        values = bits.view(np.float32)  # the row in float32: bfloat16 bits << 16
+        one = np.empty(1, np.uint32)
+        one_value = one.view(np.float32)
+        best = np.full(n0, -np.inf, np.float32)
+        second = np.full(n0, -np.inf, np.float32)
+        near = np.zeros(n0, np.int64)
+        for j in range(n1):
+            row = approx[base + j]
+            for i in range(n0):
+                bits[i] = np.uint32(row[i]) << np.uint32(16)
+            for i in range(n0):
+                v = values[i]
+                b = best[i]
+                above = v > b
+                s = second[i]
+                second[i] = b if above else (v if v > s else s)
+                near[i] = j if above else near[i]
+                best[i] = v if above else b
+        ratio_test = n1 >= 2 and ratio < 1.0
+        for i in range(n0):
+            b = np.float64(best[i])
+            s = np.float64(second[i])
+            kept = True
+            refine = False
+            if ratio_test:
+                if _distance(b - eps) < ratio * _distance(s + eps):
+                    kept = True  # kept whatever the error: and the nearest is the exact one
+                elif _distance(b + eps) >= ratio * _distance(s - eps):
+                    kept = False
+                else:
+                    refine = True
+            else:
+                refine = n1 >= 2 and b - s <= 2.0 * eps  # the nearest is in doubt
+            if refine:
+                # exact top two among the keypoints that can reach the exact second (approx >= s - 2 eps)
+                threshold = s - 2.0 * eps
+                e_best = -np.inf
+                e_second = -np.inf
+                e_near = 0
+                for j in range(n1):
+                    one[0] = np.uint32(approx[base + j, i]) << np.uint32(16)
+                    if one_value[0] >= threshold:
+                        x = _dot(goal[i], exact[base + j])
+                        if x > e_best:
+                            e_second = e_best
+                            e_best = x
+                            e_near = j
+                        elif x > e_second:
+                            e_second = x
+                near[i] = e_near
+                if ratio_test:
+                    kept = _distance(e_best) < ratio * _distance(e_second)
+            keep[r, i] = kept
+        if mutual:
+            for i in range(n0):
+                if not keep[r, i]:
+                    continue
+                j = near[i]
+                row = approx[base + j]
+                for k in range(n0):
+                    bits[k] = np.uint32(row[k]) << np.uint32(16)
+                x_i = _dot(goal[i], exact[base + j])
+                threshold = np.float64(values[i]) - 2.0 * eps  # every rival with exact >= x_i is above
+                for k in range(n0):
+                    if k != i and values[k] >= threshold:
+                        x_k = _dot(goal[k], exact[base + j])
+                        if x_k > x_i or (k < i and x_k == x_i):
+                            keep[r, i] = False
+                            break
+        for i in range(n0):
+            nearest[r, i] = near[i]
+    return keep, nearest
 
 
 def first_pass_matches_reference(desc0: np.ndarray, desc1: np.ndarray, ratio: float, mutual: bool) -> np.ndarray:

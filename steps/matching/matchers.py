@@ -22,13 +22,12 @@ from dataclasses import dataclass
 from typing import Protocol
 
 import numpy as np
-from torch import Tensor
 
 from ..device import resolve_device
 from ..geometry import intrinsics
 from .feature_store import FeatureStore
 from .features import Features
-from .first_pass import first_pass_matches, normalized
+from .first_pass import DescriptorBank, first_pass_many, normalized
 from .localize import GoalLocalizer, Localization
 from .pairs import LightGlueScorer, SiftScorer, first_pass_inliers, fundamental_inlier_mask, points_on_mask
 from .params import MatchingParams
@@ -124,12 +123,13 @@ class FeatureMatcher:
         self.renders_of: dict[int, list[int]] = {}
         for r, instance in enumerate(np.asarray(render_instances).tolist()):
             self.renders_of.setdefault(int(instance), []).append(r)
-        self._unit: dict[int, Tensor] = {}  # render -> unit-length descriptors [N, D], made once per scene
+        self._bank: DescriptorBank | None = None  # every render's unit descriptors, made once per scene
 
-    def unit_descriptors(self, render: int) -> Tensor:
-        if render not in self._unit:
-            self._unit[render] = normalized(self.renders.features(render).descriptors)
-        return self._unit[render]
+    @property
+    def bank(self) -> DescriptorBank:
+        if self._bank is None:
+            self._bank = DescriptorBank.of([self.renders.features(r).descriptors for r in range(len(self.renders))])
+        return self._bank
 
     def goal_intrinsics(self, goal_index: int) -> tuple[np.ndarray, int]:
         """(pinhole [3, 3], width px) of goal image ``goal_index``'s feature image, from its hfov."""
@@ -138,8 +138,7 @@ class FeatureMatcher:
 
     def prepare(self) -> None:
         """Normalise every render's descriptors now (per-scene setup, timed apart from the episodes)."""
-        for r in range(len(self.renders)):
-            self.unit_descriptors(r)
+        _ = self.bank
 
     def rank_geometrically(self, goal: Features, rows: list[RenderRow], first: list[np.ndarray]) -> None:
         """Set ``first_pass_inliers`` of the ``geometric_top`` rows with the most first-pass matches:
@@ -165,8 +164,8 @@ class FeatureMatcher:
         if not renders:
             return EpisodeMatch(Selection(NO_INSTANCE, -1, -1), [], NO_CANDIDATE_RENDERS, len(goal))
         goal_unit = normalized(goal.descriptors)  # [Ng, D]
-        first = [first_pass_matches(goal_unit, self.unit_descriptors(r), p.first_pass.ratio, p.first_pass.mutual)
-                 for r, _ in renders]  # [M, 2] index pairs per render
+        first = first_pass_many(goal_unit, self.bank, [r for r, _ in renders], p.first_pass.ratio,
+                                p.first_pass.mutual)  # [M, 2] index pairs per render
         rows = [RenderRow(r, i, int(pairs.shape[0])) for (r, i), pairs in zip(renders, first)]
         if p.first_pass.geometric_top:
             self.rank_geometrically(goal, rows, first)
