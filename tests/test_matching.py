@@ -113,8 +113,15 @@ def many(desc0: np.ndarray, images: list[np.ndarray], ratio: float, mutual: bool
     return first_pass_many(normalized(desc0), bank, list(range(len(images))) if order is None else order, ratio, mutual)
 
 
+@pytest.fixture(params=[True, False], ids=["bfloat16", "float32"])
+def products(request, monkeypatch):
+    """first_pass_many with bfloat16 products (where the CPU has them natively) and with float32 ones."""
+    monkeypatch.setattr(first_pass, "BF16_PRODUCTS", request.param)
+    return request.param
+
+
 @pytest.mark.parametrize("ratio, mutual", [(0.95, True), (0.8, False), (1.0, True), (1.0, False)])
-def test_the_bfloat16_first_pass_over_many_images_matches_the_reference(ratio, mutual, monkeypatch):
+def test_the_bfloat16_first_pass_over_many_images_matches_the_reference(ratio, mutual, products, monkeypatch):
     """first_pass_many takes the products in bfloat16 and settles what their error could turn
     exactly: the pairs are the reference's, for images of any size (none, one keypoint, many),
     in any order and across blocks (a block of 40 rows here)."""
@@ -134,7 +141,7 @@ def test_the_bfloat16_first_pass_over_many_images_matches_the_reference(ratio, m
 
 
 @pytest.mark.parametrize("ratio, mutual", [(0.95, True), (1.0, True), (1.0, False)])
-def test_the_bfloat16_first_pass_breaks_exact_ties_as_its_reference(ratio, mutual):
+def test_the_bfloat16_first_pass_breaks_exact_ties_as_its_reference(ratio, mutual, products):
     """Copies of descriptors (equal bfloat16 products and equal exact ones): the lower index wins."""
     rng = np.random.default_rng(7)
     base = rng.normal(size=(20, 16)).astype(np.float32)
@@ -146,7 +153,7 @@ def test_the_bfloat16_first_pass_breaks_exact_ties_as_its_reference(ratio, mutua
     assert len(got[0]) > 0
 
 
-def test_the_bfloat16_first_pass_settles_near_ties_exactly():
+def test_the_bfloat16_first_pass_settles_near_ties_exactly(products):
     """Second neighbours within the bfloat16 error of the ratio-test boundary and of the nearest:
     the approximation alone would turn some of them; the exact settling keeps the reference's pairs."""
     rng = np.random.default_rng(11)

@@ -20,7 +20,8 @@ below ``BF16_ERROR`` (inputs 2 x 2^-9, output 2^-9, float32 accumulation: 0.0059
 0.0034 on DISK descriptors), and every decision the error could turn is settled by exact (float64)
 dot products: a ratio test within the bound of either outcome, a nearest neighbour within twice
 the bound of the second, the rivals of a mutual check. The rest is decided on the approximation,
-where the bound proves the outcome.
+where the bound proves the outcome. On a CPU without native bfloat16 (``BF16_PRODUCTS`` false)
+the same kernel takes float32 products with their own, far smaller bound.
 """
 
 from __future__ import annotations
@@ -101,7 +102,18 @@ def _first_pass_kernel(sim_t: np.ndarray, ratio: float, mutual: bool) -> np.ndar
 
 
 BF16_ERROR = 2.0 ** -7  # bound used on |bfloat16 product - exact| of unit vectors (0.0059 in theory)
-BLOCK_ROWS = 16384  # image-1 keypoints per bfloat16 product
+F32_ERROR = 2.0 ** -13  # the same for float32 products (D x 2^-24 = 7.6e-6 for D = 128)
+BLOCK_ROWS = 16384  # image-1 keypoints per product
+
+
+def _bfloat16_is_fast() -> bool:
+    """Whether the CPU multiplies bfloat16 natively (AVX512-BF16 or AMX); elsewhere torch
+    emulates it, slower than float32, and the first pass takes float32 products."""
+    checks = ("_is_avx512_bf16_supported", "_is_amx_tile_supported")
+    return any(bool(getattr(torch.cpu, name, lambda: False)()) for name in checks)
+
+
+BF16_PRODUCTS = _bfloat16_is_fast()
 
 
 @dataclass(frozen=True)
@@ -150,14 +162,18 @@ def first_pass_many(desc0: Tensor, bank: DescriptorBank, images: list[int], rati
         block = images[start:stop]
         spans = [(int(bank.offsets[r]), int(bank.offsets[r + 1])) for r in block]
         offsets = np.concatenate([[0], np.cumsum([b - a for a, b in spans])]).astype(np.int64)
-        if all(spans[k][1] == spans[k + 1][0] for k in range(len(spans) - 1)):  # consecutive: no copy
-            exact, approx_in = bank.unit[spans[0][0]:spans[-1][1]], bank.unit_bf16[spans[0][0]:spans[-1][1]]
+        consecutive = all(spans[k][1] == spans[k + 1][0] for k in range(len(spans) - 1))  # then no copy
+        exact = bank.unit[spans[0][0]:spans[-1][1]] if consecutive else torch.cat([bank.unit[a:b] for a, b in spans])
+        if BF16_PRODUCTS:
+            rows_bf16 = bank.unit_bf16[spans[0][0]:spans[-1][1]] if consecutive \
+                else torch.cat([bank.unit_bf16[a:b] for a, b in spans])
+            approx = (rows_bf16 @ goal_bf16.T).view(torch.int16).numpy().view(np.uint16)  # bfloat16 bits [K_b, N0]
+            shift, error = 16, BF16_ERROR
         else:
-            exact = torch.cat([bank.unit[a:b] for a, b in spans])
-            approx_in = torch.cat([bank.unit_bf16[a:b] for a, b in spans])
-        approx = (approx_in @ goal_bf16.T).view(torch.int16).numpy().view(np.uint16)  # bfloat16 bits [K_b, N0]
-        keep, nearest = _first_pass_block(approx, offsets, goal_np, exact.numpy(), float(ratio), bool(mutual),
-                                          BF16_ERROR)
+            approx = (exact @ goal.T).numpy().view(np.uint32)  # float32 bits [K_b, N0]
+            shift, error = 0, F32_ERROR
+        keep, nearest = _first_pass_block(approx, shift, offsets, goal_np, exact.numpy(), float(ratio), bool(mutual),
+                                          error)
         for k in range(len(block)):
             rows_kept = np.flatnonzero(keep[k])
             out[start + k] = np.stack([rows_kept, nearest[k, rows_kept]], axis=1).astype(np.int64)
@@ -180,10 +196,11 @@ def _distance(cos: float) -> float:
 
 
 @numba.njit(cache=True, parallel=True)
-def _first_pass_block(approx: np.ndarray, offsets: np.ndarray, goal: np.ndarray, exact: np.ndarray,
+def _first_pass_block(approx: np.ndarray, shift: int, offsets: np.ndarray, goal: np.ndarray, exact: np.ndarray,
                       ratio: float, mutual: bool, eps: float) -> tuple[np.ndarray, np.ndarray]:
-    """(keep bool [B, N0], nearest int64 [B, N0]) of the B images of one block: ``approx`` uint16
-    [K_b, N0] bfloat16 bits of the products (image-1 keypoint x goal keypoint), ``offsets`` [B + 1]
+    """(keep bool [B, N0], nearest int64 [B, N0]) of the B images of one block: ``approx`` [K_b, N0]
+    the products (image-1 keypoint x goal keypoint) as bits, uint16 bfloat16 (``shift`` 16) or
+    uint32 float32 (``shift`` 0), ``offsets`` [B + 1]
     the images' rows in it and in ``exact`` float32 [K_b, D] (their unit descriptors); ``goal``
     float32 [N0, D]; ``eps`` bounds |approx - exact product|."""
     n_images = offsets.shape[0] - 1
@@ -196,7 +213,7 @@ def _first_pass_block(approx: np.ndarray, offsets: np.ndarray, goal: np.ndarray,
         if n1 == 0:
             continue
         bits = np.empty(n0, np.uint32)
-        values = bits.view(np.float32)  # the row in float32: bfloat16 bits << 16
+        values = bits.view(np.float32)  # the row in float32: its bits << shift
         one = np.empty(1, np.uint32)
         one_value = one.view(np.float32)
         best = np.full(n0, -np.inf, np.float32)
@@ -205,7 +222,7 @@ def _first_pass_block(approx: np.ndarray, offsets: np.ndarray, goal: np.ndarray,
         for j in range(n1):
             row = approx[base + j]
             for i in range(n0):
-                bits[i] = np.uint32(row[i]) << np.uint32(16)
+                bits[i] = np.uint32(row[i]) << np.uint32(shift)
             for i in range(n0):
                 v = values[i]
                 b = best[i]
@@ -236,7 +253,7 @@ def _first_pass_block(approx: np.ndarray, offsets: np.ndarray, goal: np.ndarray,
                 e_second = -np.inf
                 e_near = 0
                 for j in range(n1):
-                    one[0] = np.uint32(approx[base + j, i]) << np.uint32(16)
+                    one[0] = np.uint32(approx[base + j, i]) << np.uint32(shift)
                     if one_value[0] >= threshold:
                         x = _dot(goal[i], exact[base + j])
                         if x > e_best:
@@ -256,7 +273,7 @@ def _first_pass_block(approx: np.ndarray, offsets: np.ndarray, goal: np.ndarray,
                 j = near[i]
                 row = approx[base + j]
                 for k in range(n0):
-                    bits[k] = np.uint32(row[k]) << np.uint32(16)
+                    bits[k] = np.uint32(row[k]) << np.uint32(shift)
                 x_i = _dot(goal[i], exact[base + j])
                 threshold = np.float64(values[i]) - 2.0 * eps  # every rival with exact >= x_i is above
                 for k in range(n0):
