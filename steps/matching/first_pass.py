@@ -6,22 +6,20 @@ neighbour in image 1 when the nearest distance is below ``ratio`` times the seco
 (``ratio >= 1`` turns the test off; an image 1 with one keypoint passes it) and, with ``mutual``,
 when it is also the nearest neighbour of that keypoint in image 0. Ties go to the lower index.
 
-:func:`first_pass_matches` is the fast kernel: torch's matrix product, laid out image 1 x image 0,
-then one numba pass over its rows that keeps each image-0 keypoint's two best similarities and the
-nearest (element-wise across image 0's keypoints, so it vectorises), and the mutual check on the
-rows of only the nearest neighbours that pass the ratio test. A column-wise top-2 and a full
-column arg max in torch cost more than the product itself. :func:`first_pass_matches_reference`
-is its slow twin (a Python loop over keypoints, float64), held against it by the tests.
-
-:func:`first_pass_many` gives the same pairs for one image 0 against many images 1 (a
-:class:`DescriptorBank`, e.g. every render of a scene) at a third of the product's cost: the
-products are taken in bfloat16 (one call per block of images), whose error on unit vectors is
-below ``BF16_ERROR`` (inputs 2 x 2^-9, output 2^-9, float32 accumulation: 0.0059; measured at most
-0.0034 on DISK descriptors), and every decision the error could turn is settled by exact (float64)
-dot products: a ratio test within the bound of either outcome, a nearest neighbour within twice
-the bound of the second, the rivals of a mutual check. The rest is decided on the approximation,
-where the bound proves the outcome. On a CPU without native bfloat16 (``BF16_PRODUCTS`` false)
-the same kernel takes float32 products with their own, far smaller bound.
+:func:`first_pass_many` is the fast kernel, for one image 0 against many images 1 (a
+:class:`DescriptorBank`, e.g. every render of a scene; :func:`first_pass_matches` is one pair of
+it). The products are taken by torch, laid out image 1 x image 0, in bfloat16 (one call per block
+of images), whose error on unit vectors is below ``BF16_ERROR`` (inputs 2 x 2^-9, output 2^-9,
+float32 accumulation: 0.0059; measured at most 0.0034 on DISK descriptors). One numba pass over
+their rows keeps each image-0 keypoint's two best and its nearest (element-wise across image 0's
+keypoints, so it vectorises; torch's column-wise top-2 and full column arg max cost more than
+the product itself). Every decision the error could turn is settled by exact (float64) dot
+products: a ratio test within the bound of either outcome, a nearest neighbour within twice the
+bound of the second, the rivals of a mutual check, which reads the rows of only the nearest
+neighbours that pass the ratio test. The rest is decided on the approximation, where the bound
+proves the outcome. On a CPU without native bfloat16 (``BF16_PRODUCTS`` false) the same kernel
+takes float32 products with their own, far smaller bound. :func:`first_pass_matches_reference`
+is the slow twin (a Python loop over keypoints, float64), held against it by the tests.
 """
 
 from __future__ import annotations
@@ -41,64 +39,12 @@ def normalized(descriptors: np.ndarray | Tensor) -> Tensor:
     return torch.nn.functional.normalize(d, dim=1)
 
 
-@torch.inference_mode()
 def first_pass_matches(desc0: Tensor, desc1: Tensor, ratio: float, mutual: bool) -> np.ndarray:
     """int64 [M, 2] index pairs (row of ``desc0``, row of ``desc1``) of the first-pass matches.
 
-    ``desc0`` [N0, D], ``desc1`` [N1, D]: unit-length float32 rows (:func:`normalized`)."""
-    n0, n1 = desc0.shape[0], desc1.shape[0]
-    if n0 == 0 or n1 == 0:
-        return np.zeros((0, 2), np.int64)
-    sim_t = (desc1 @ desc0.T).numpy()  # float32 [N1, N0]
-    return _first_pass_kernel(sim_t, float(ratio), bool(mutual))
-
-
-@numba.njit(cache=True)
-def _first_pass_kernel(sim_t: np.ndarray, ratio: float, mutual: bool) -> np.ndarray:
-    """The first-pass pairs from ``sim_t`` float32 [N1, N0] (similarity of image-1 keypoint j and
-    image-0 keypoint i at [j, i]); N0, N1 >= 1."""
-    n1, n0 = sim_t.shape
-    best = sim_t[0].copy()  # [N0] best similarity of each image-0 keypoint so far
-    nearest = np.zeros(n0, np.int64)  # [N0] its row (the first of equal maxima: strictly greater replaces)
-    second = np.full(n0, -np.inf, np.float32)  # [N0] the second best (equal to best after a tie)
-    for j in range(1, n1):
-        row = sim_t[j]
-        for i in range(n0):
-            v = row[i]
-            b = best[i]
-            above = v > b
-            s = second[i]
-            second[i] = b if above else (v if v > s else s)
-            nearest[i] = j if above else nearest[i]
-            best[i] = v if above else b
-    keep = np.ones(n0, np.bool_)
-    if n1 >= 2 and ratio < 1.0:
-        for i in range(n0):
-            d0 = np.sqrt(max(0.0, 2.0 - 2.0 * np.float64(best[i])))
-            d1 = np.sqrt(max(0.0, 2.0 - 2.0 * np.float64(second[i])))
-            keep[i] = d0 < ratio * d1  # a tie (d0 == d1) fails
-    if mutual:
-        # i is the nearest of its nearest j in image 0 when no k < i reaches and no k > i beats
-        # sim_t[j, i] in row j (the first of equal maxima, as an arg max)
-        for i in range(n0):
-            if keep[i]:
-                row = sim_t[nearest[i]]
-                v = row[i]
-                for k in range(n0):
-                    if row[k] > v or (k < i and row[k] == v):
-                        keep[i] = False
-                        break
-    count = 0
-    for i in range(n0):
-        count += keep[i]
-    pairs = np.empty((count, 2), np.int64)
-    count = 0
-    for i in range(n0):
-        if keep[i]:
-            pairs[count, 0] = i
-            pairs[count, 1] = nearest[i]
-            count += 1
-    return pairs
+    ``desc0`` [N0, D], ``desc1`` [N1, D]: unit-length float32 rows (:func:`normalized`). One pair
+    of :func:`first_pass_many`."""
+    return first_pass_many(desc0, DescriptorBank.of([desc1]), [0], ratio, mutual)[0]
 
 
 BF16_ERROR = 2.0 ** -7  # bound used on |bfloat16 product - exact| of unit vectors (0.0059 in theory)
