@@ -10,6 +10,7 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 import pytest
+import torch
 
 from steps import config as cfg
 from steps.explore.store import ObservationReader
@@ -392,6 +393,18 @@ def test_disk_lightglue_many_matches_for_the_same_view_few_for_others(store, fra
     assert max(other_counts) * 3 < min(same_counts), (same_counts, other_counts)
     repeat = scorer(features(same[0][0]), features(same[0][1]))
     np.testing.assert_array_equal(repeat, scorer(features(same[0][0]), features(same[0][1])))
+    # one image against several, side by side on one thread each: the pairs one by one give
+    threads = torch.get_num_threads()
+    torch.set_num_threads(2)
+    try:
+        goal = features(same[0][0])
+        others = [features(j) for _, j in same + other] + [features(same[0][0])]
+        together = scorer.many(goal, others)
+        assert torch.get_num_threads() == 2  # restored
+        for pairs, f in zip(together, others, strict=True):
+            np.testing.assert_array_equal(pairs, scorer(goal, f))
+    finally:
+        torch.set_num_threads(threads)
 
 
 def _render_set(rgb: np.ndarray, instance: np.ndarray, category: list[str], c2w: np.ndarray,

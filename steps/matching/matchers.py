@@ -137,8 +137,13 @@ class FeatureMatcher:
         return intrinsics(w, h, float(self.goal_hfov[goal_index])), w
 
     def prepare(self) -> None:
-        """Normalise every render's descriptors now (per-scene setup, timed apart from the episodes)."""
-        _ = self.bank
+        """Per-scene setup, timed apart from the episodes: normalise every render's descriptors, and
+        run the first pass once so that its kernel is compiled (or loaded from numba's cache) now."""
+        goal = next((g for g in range(len(self.goals)) if len(self.goals.features(g))), None)
+        render = next((r for r in range(len(self.renders)) if len(self.renders.features(r))), None)
+        if goal is not None and render is not None:
+            first_pass_many(normalized(self.goals.features(goal).descriptors), self.bank, [render],
+                            self.params.first_pass.ratio, self.params.first_pass.mutual)
 
     def rank_geometrically(self, goal: Features, rows: list[RenderRow], first: list[np.ndarray]) -> None:
         """Set ``first_pass_inliers`` of the ``geometric_top`` rows with the most first-pass matches:
@@ -204,10 +209,9 @@ class FeatureMatcher:
         ``inliers``, ``object_inliers``) and, with a localizer, append each pair's lifted
         correspondences (render, world points [M, 3], goal pixels [M, 2]) to ``correspondences``."""
         p = self.params
-        for k in chosen:
+        renders = [self.renders.features(rows[k].render) for k in chosen]
+        for k, render, pairs in zip(chosen, renders, self.scorer.many(goal, renders)):  # pairs [M, 2]
             row = rows[k]
-            render = self.renders.features(row.render)
-            pairs = self.scorer(goal, render)  # [M, 2]
             row.matches = int(pairs.shape[0])
             row.rescored = True
             points = render.keypoints[pairs[:, 1]]  # [M, 2] (x, y) in the render's feature image

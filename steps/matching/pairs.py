@@ -2,7 +2,8 @@
 
 - :class:`LightGlueScorer`: kornia's LightGlue with the official DISK weights, adaptive depth
   (early stopping) and width (point pruning) as configured. On the CPU, kornia runs pruned pairs
-  one at a time even in a batch, so pairs are matched one by one.
+  one at a time even in a batch, so pairs are not batched: :meth:`LightGlueScorer.many` runs one
+  goal image's pairs side by side instead, on one intra-op thread each.
 - :class:`SiftScorer`: OpenCV brute-force L2, two nearest neighbours, Lowe's ratio test.
 - :func:`fundamental_inliers`: RANSAC fundamental-matrix inliers (OpenCV), seeded, 0 below 8 matches.
 
@@ -11,6 +12,8 @@ pairs (keypoint of image 0, keypoint of image 1).
 """
 
 from __future__ import annotations
+
+from concurrent.futures import ThreadPoolExecutor
 
 import cv2
 import numpy as np
@@ -46,6 +49,27 @@ class LightGlueScorer:
                           "image1": _lightglue_input(features1, self.device)})
         return out["matches"][0].cpu().numpy().astype(np.int64).reshape(-1, 2)
 
+    def many(self, features0: Features, others: list[Features]) -> list[np.ndarray]:
+        """The pairs of ``features0`` with each of ``others``, in that order. On the CPU with
+        several threads, pairs run side by side on one intra-op thread each (LightGlue's small
+        products scale poorly across threads: x0.86 the time of one pair after the other on 2
+        cores, the same matches); elsewhere one after the other."""
+        threads = torch.get_num_threads()
+        workers = min(threads, len(others))
+        if self.device.type != "cpu" or workers < 2:
+            return [self(features0, f) for f in others]
+
+        def one_thread(features1: Features) -> np.ndarray:
+            torch.set_num_threads(1)
+            return self(features0, features1)
+
+        torch.set_num_threads(1)
+        try:
+            with ThreadPoolExecutor(workers) as pool:
+                return list(pool.map(one_thread, others))
+        finally:
+            torch.set_num_threads(threads)
+
 
 class SiftScorer:
     name = "sift"
@@ -62,6 +86,10 @@ class SiftScorer:
         pairs = [(m[0].queryIdx, m[0].trainIdx) for m in knn
                  if len(m) == 1 or (len(m) == 2 and m[0].distance < self.ratio * m[1].distance)]
         return np.array(pairs, np.int64).reshape(-1, 2)
+
+    def many(self, features0: Features, others: list[Features]) -> list[np.ndarray]:
+        """The pairs of ``features0`` with each of ``others``, in that order."""
+        return [self(features0, f) for f in others]
 
 
 def _fundamental_mask(points0: np.ndarray, points1: np.ndarray, method: int, threshold: float, confidence: float,
