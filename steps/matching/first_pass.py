@@ -79,13 +79,6 @@ class DescriptorBank:
         offsets = np.concatenate([[0], np.cumsum([len(u) for u in units])]).astype(np.int64)
         return cls(unit.contiguous(), unit.bfloat16().contiguous(), offsets)
 
-    def __len__(self) -> int:
-        return int(self.offsets.shape[0] - 1)
-
-    def image(self, r: int) -> Tensor:
-        """float32 [N_r, D] unit descriptors of image ``r``."""
-        return self.unit[int(self.offsets[r]):int(self.offsets[r + 1])]
-
 
 @torch.inference_mode()
 def first_pass_many(desc0: Tensor, bank: DescriptorBank, images: list[int], ratio: float,
